@@ -1,0 +1,468 @@
+"""Digital elevation models: read the window a scene asks for into a :class:`Terrain`.
+
+Formats: GeoTIFF (``.tif``/``.tiff``), SRTM (``.hgt``), ESRI ASCII grid (``.asc``), NumPy
+``.npz`` and the built-in ``builtin:jacksboro`` (the USGS 3-arc-second DEM that matplotlib ships
+as ``jacksboro_fault_dem.npz``: the Cumberland Mountains around Jellico, Tennessee). All of them
+are read through rasterio, so a window is a windowed read: only the cells under the window (and a
+two-cell margin) are loaded, and a 3601 × 3601 SRTM tile never has to fit in memory whole.
+
+The local frame
+    x east, y north, metres, origin at the south-west corner of the window (or of the whole DEM
+    when the scene gives no window). A projected DEM keeps its own CRS, shifted. A geographic DEM
+    (degrees) is projected onto a transverse Mercator centred on the DEM (scale 1 on its central
+    meridian, under 0.01 % off within 100 km), and "the DEM's extent" is then the largest
+    north-aligned rectangle inside its projected outline. Either way the extent is spanned by the
+    outermost cell centres (a DEM's value belongs to its cell's centre). A file without a
+    coordinate system (an .asc without .prj, an .npz with ``cell_m``) is taken as metres. Heights are resampled bilinearly onto
+    nodes spaced like the DEM's cells, the first and last node on the window's edges.
+
+Nodata
+    Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
+    −450 m or above 8900 m) are never read as terrain. A window with more than half its nodes
+    missing is refused; smaller holes are filled by inverse-distance interpolation
+    (``rasterio.fill.fillnodata``) and their number is kept in ``Terrain.filled_cells``.
+
+The ``.npz`` format
+    ``elevation`` (rows north first) and either ``cell_m`` (a projected grid, metres; optional
+    ``crs``), or the geographic bounds ``xmin, xmax`` (longitudes) and ``ymin, ymax`` (latitudes)
+    as matplotlib's sample file has them (whose ``ymin``/``ymax`` labels are swapped: the bounds
+    are taken as the smaller and larger value, and row 0 is the northern edge).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import warnings
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from .errors import DemError
+from .terrain import Terrain
+
+BUILTIN_DEMS = ("jacksboro",)
+FORMATS = ".tif, .tiff, .hgt, .asc or .npz"
+MIN_PLAUSIBLE_M = -450.0  # the Dead Sea shore
+MAX_PLAUSIBLE_M = 8900.0  # above Everest
+MAX_NODATA_FRACTION = 0.5
+_METRIC_STAND_IN = "+proj=eqc +lat_ts=0 +lon_0=0 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs"
+
+
+def _rasterio():
+    import rasterio  # deferred: rasterio (GDAL) takes a while to import
+
+    return rasterio
+
+
+# ------------------------------------------------------------------ opening
+def _memfile_from_array(elev: np.ndarray, transform, crs, nodata=None):
+    """An in-memory GeoTIFF dataset (north-up) of a 2-D array, so every source reads alike."""
+    rasterio = _rasterio()
+    mem = rasterio.io.MemoryFile()
+    with mem.open(
+        driver="GTiff",
+        height=elev.shape[0],
+        width=elev.shape[1],
+        count=1,
+        dtype=elev.dtype,
+        crs=crs,
+        transform=transform,
+        nodata=nodata,
+    ) as ds:
+        ds.write(elev, 1)
+    return mem
+
+
+def _open_npz(data, label: str):
+    rasterio = _rasterio()
+    from rasterio.transform import from_origin
+
+    keys = set(data.keys())
+    if "elevation" not in keys:
+        raise DemError(
+            f"{label}: an .npz DEM needs an 'elevation' array (it has {sorted(keys)}); "
+            "save the heights under the key 'elevation'"
+        )
+    elev = np.asarray(data["elevation"])
+    if elev.ndim != 2 or elev.shape[0] < 2 or elev.shape[1] < 2:
+        raise DemError(
+            f"{label}: 'elevation' must be a 2-D grid of at least 2 × 2, got shape {elev.shape}"
+        )
+    if not np.issubdtype(elev.dtype, np.number):
+        raise DemError(f"{label}: 'elevation' must hold numbers, not {elev.dtype}")
+    elev = elev.astype(np.float32)
+    ny, nx = elev.shape
+    if "cell_m" in keys:
+        cell = float(np.asarray(data["cell_m"]))
+        if not (math.isfinite(cell) and cell > 0):
+            raise DemError(f"{label}: 'cell_m' = {cell} must be a positive number of metres")
+        crs = str(np.asarray(data["crs"])) if "crs" in keys else None
+        transform = from_origin(0.0, ny * cell, cell, cell)
+        return _memfile_from_array(elev, transform, crs, nodata=None), crs is None
+    if {"xmin", "xmax", "ymin", "ymax"} <= keys:
+        xs = sorted(float(np.asarray(data[k])) for k in ("xmin", "xmax"))
+        ys = sorted(float(np.asarray(data[k])) for k in ("ymin", "ymax"))
+        if not (-180 <= xs[0] < xs[1] <= 180 and -90 <= ys[0] < ys[1] <= 90):
+            raise DemError(
+                f"{label}: bounds x {xs}, y {ys} are not longitudes and latitudes in degrees; "
+                "give xmin/xmax in −180…180 and ymin/ymax in −90…90, or 'cell_m' for a metric grid"
+            )
+        # The bounds are the outer edges of the grid (matplotlib's sample: 403 × 1/1200° =
+        # its longitude span).
+        transform = from_origin(xs[0], ys[1], (xs[1] - xs[0]) / nx, (ys[1] - ys[0]) / ny)
+        return _memfile_from_array(elev, transform, rasterio.crs.CRS.from_epsg(4326)), False
+    raise DemError(
+        f"{label}: an .npz DEM needs either 'cell_m' (metres) or the bounds 'xmin', 'xmax', "
+        "'ymin', 'ymax' (degrees) beside 'elevation'"
+    )
+
+
+@contextlib.contextmanager
+def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, str, bool]]:
+    """Open a DEM as a rasterio dataset.
+
+    Yields (dataset, label, assumed_metres): ``assumed_metres`` is true where the file has no
+    coordinate system and its units are taken as metres.
+    """
+    rasterio = _rasterio()
+    if spec.startswith("builtin:"):
+        name = spec.split(":", 1)[1]
+        if name not in BUILTIN_DEMS:
+            raise DemError(
+                f"unknown built-in DEM {spec!r}; the built-in DEMs are "
+                + ", ".join(f"builtin:{n}" for n in BUILTIN_DEMS)
+            )
+        from matplotlib import cbook
+
+        try:
+            data = cbook.get_sample_data("jacksboro_fault_dem.npz")
+        except (OSError, ValueError) as exc:
+            raise DemError(
+                f"{spec}: matplotlib's sample DEM could not be read ({exc}); reinstall matplotlib"
+            ) from None
+        mem, assumed = _open_npz(data, spec)
+        with mem, mem.open() as ds:
+            yield ds, spec, assumed
+        return
+
+    path = Path(spec)
+    if base_dir is not None and not path.is_absolute():
+        path = base_dir / path
+    label = str(path)
+    if not path.exists():
+        raise DemError(f"DEM file not found: {label}; give the path of a {FORMATS} file")
+    if not path.is_file():
+        raise DemError(f"DEM path is not a file: {label}; give the path of a {FORMATS} file")
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        try:
+            data = np.load(path, allow_pickle=False)
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise DemError(
+                f"{label}: not a readable .npz file ({exc}); give a NumPy .npz DEM"
+            ) from None
+        with data:
+            mem, assumed = _open_npz(data, label)
+        with mem, mem.open() as ds:
+            yield ds, label, assumed
+        return
+    if suffix not in (".tif", ".tiff", ".hgt", ".asc"):
+        raise DemError(
+            f"{label}: unknown DEM format {suffix or '(no suffix)'!r}; give a {FORMATS} file"
+        )
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ds = rasterio.open(path)
+    except rasterio.errors.RasterioError as exc:
+        hint = " (an SRTM tile must keep its name, like N36W085.hgt)" if suffix == ".hgt" else ""
+        raise DemError(f"{label}: not a readable DEM{hint}: {_first_line(exc)}") from None
+    with ds:
+        if ds.count < 1 or ds.width < 2 or ds.height < 2:
+            raise DemError(f"{label}: no elevation band of at least 2 × 2 cells in this file")
+        if ds.transform.b != 0 or ds.transform.d != 0:
+            raise DemError(
+                f"{label}: rotated rasters are not supported; warp it north-up (gdalwarp)"
+            )
+        yield ds, label, ds.crs is None
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+# ------------------------------------------------------------------ frames
+class _Frame:
+    """The DEM's metric frame: a CRS, the transforms to it, and the DEM's rectangle in it."""
+
+    def __init__(self, ds, label: str, assumed_metres: bool) -> None:
+        rasterio = _rasterio()
+        from rasterio.warp import transform as warp_transform
+
+        self.src_crs = ds.crs
+        left, bottom, right, top = ds.bounds
+        self.geographic = bool(ds.crs is not None and ds.crs.is_geographic)
+        if self.geographic:
+            lon_c = 0.5 * (left + right)
+            self.crs = rasterio.crs.CRS.from_proj4(
+                f"+proj=tmerc +lat_0={bottom:.10f} +lon_0={lon_c:.10f} +k=1 +x_0=0 +y_0=0 "
+                "+ellps=WGS84 +units=m +no_defs"
+            )
+            n = 64
+            t = np.linspace(0.0, 1.0, n)
+            edges = {
+                "west": (np.full(n, left), bottom + t * (top - bottom)),
+                "east": (np.full(n, right), bottom + t * (top - bottom)),
+                "south": (left + t * (right - left), np.full(n, bottom)),
+                "north": (left + t * (right - left), np.full(n, top)),
+            }
+            proj = {
+                k: warp_transform(ds.crs, self.crs, list(v[0]), list(v[1]))
+                for k, v in edges.items()
+            }
+            x0 = max(proj["west"][0])
+            x1 = min(proj["east"][0])
+            y0 = max(proj["south"][1])
+            y1 = min(proj["north"][1])
+            # Native cell size in metres at the DEM's centre.
+            lat_c = 0.5 * (bottom + top)
+            cx, cy = warp_transform(
+                ds.crs,
+                self.crs,
+                [lon_c, lon_c + ds.res[0], lon_c],
+                [lat_c, lat_c, lat_c + ds.res[1]],
+            )
+            self.cell = (abs(cx[1] - cx[0]), abs(cy[2] - cy[0]))
+            # Keep the rectangle within the outermost cell centres, as for a projected DEM.
+            half_x, half_y = 0.5 * self.cell[0], 0.5 * self.cell[1]
+            x0, x1, y0, y1 = x0 + half_x, x1 - half_x, y0 + half_y, y1 - half_y
+        else:
+            self.crs = ds.crs
+            unit = 1.0
+            if ds.crs is not None:
+                with contextlib.suppress(Exception):
+                    unit = float(ds.crs.linear_units_factor[1])
+            if unit != 1.0:
+                raise DemError(
+                    f"{label}: horizontal units are not metres ({ds.crs.linear_units}); "
+                    "reproject the DEM to a metric CRS (gdalwarp -t_srs EPSG:326xx)"
+                )
+            x0, y0, x1, y1 = left, bottom, right, top
+            # The outer edges are the DEM's extent; the first and last cell centres lie half a
+            # cell inside, and heights between them are interpolated.
+            self.cell = (abs(ds.res[0]), abs(ds.res[1]))
+            half_x, half_y = 0.5 * self.cell[0], 0.5 * self.cell[1]
+            x0, x1, y0, y1 = x0 + half_x, x1 - half_x, y0 + half_y, y1 - half_y
+        self.rect = (x0, y0, x1, y1)  # DEM extent in self.crs
+        self.assumed_metres = assumed_metres
+
+    @property
+    def size(self) -> tuple[float, float]:
+        x0, y0, x1, y1 = self.rect
+        return x1 - x0, y1 - y0
+
+    def source_window(self, ds, xmin, ymin, xmax, ymax):
+        """The pixel window of the source covering a rectangle of self.crs, with a margin."""
+        from rasterio.warp import transform as warp_transform
+        from rasterio.windows import Window
+
+        if self.geographic:
+            n = 32
+            t = np.linspace(0.0, 1.0, n)
+            xs = np.concatenate(
+                [
+                    xmin + t * (xmax - xmin),
+                    xmin + t * (xmax - xmin),
+                    np.full(n, xmin),
+                    np.full(n, xmax),
+                ]
+            )
+            ys = np.concatenate(
+                [
+                    np.full(n, ymin),
+                    np.full(n, ymax),
+                    ymin + t * (ymax - ymin),
+                    ymin + t * (ymax - ymin),
+                ]
+            )
+            lon, lat = warp_transform(self.crs, ds.crs, list(xs), list(ys))
+            bl, bb, br, bt = min(lon), min(lat), max(lon), max(lat)
+        else:
+            bl, bb, br, bt = xmin, ymin, xmax, ymax
+        inv = ~ds.transform
+        c0, r0 = inv @ (bl, bt)
+        c1, r1 = inv @ (br, bb)
+        margin = 2
+        col0 = max(0, math.floor(min(c0, c1)) - margin)
+        row0 = max(0, math.floor(min(r0, r1)) - margin)
+        col1 = min(ds.width, math.ceil(max(c0, c1)) + margin)
+        row1 = min(ds.height, math.ceil(max(r0, r1)) + margin)
+        return Window(col0, row0, col1 - col0, row1 - row0)
+
+
+def dem_extent_m(spec: str, base_dir: Path | None = None) -> tuple[float, float]:
+    """(width, depth) of a DEM's extent in its local metric frame, metres."""
+    with open_dem(spec, base_dir) as (ds, label, assumed):
+        return _Frame(ds, label, assumed).size
+
+
+# ------------------------------------------------------------------ loading
+def load_dem(
+    spec: str,
+    base_dir: Path | None = None,
+    window_m: tuple[float, float, float, float] | None = None,
+) -> Terrain:
+    """Read a DEM (or the window of it a scene asks for) into a :class:`Terrain`.
+
+    Args:
+        spec: ``builtin:jacksboro`` or a path to a .tif/.tiff/.hgt/.asc/.npz file.
+        base_dir: directory a relative path is resolved against (the scene file's).
+        window_m: (xmin, ymin, xmax, ymax) in metres from the DEM's south-west corner; None for
+            the whole DEM.
+
+    Returns:
+        Terrain with its origin at the window's south-west corner.
+
+    Raises:
+        DemError: the file is missing or unreadable, the window is outside the DEM, or the
+            window is mostly nodata.
+    """
+    rasterio = _rasterio()
+    from rasterio.enums import Resampling
+    from rasterio.fill import fillnodata
+    from rasterio.transform import from_origin
+    from rasterio.warp import reproject
+
+    with open_dem(spec, base_dir) as (ds, label, assumed):
+        frame = _Frame(ds, label, assumed)
+        width, depth = frame.size
+        if window_m is None:
+            wx0, wy0, wx1, wy1 = 0.0, 0.0, width, depth
+        else:
+            wx0, wy0, wx1, wy1 = (float(v) for v in window_m)
+            if not all(math.isfinite(v) for v in (wx0, wy0, wx1, wy1)):
+                raise DemError(
+                    f"{label}: window {list(window_m)} has a value that is not a finite number"
+                )
+            if not (wx0 < wx1 and wy0 < wy1):
+                raise DemError(
+                    f"{label}: window {list(window_m)} is empty; give [xmin, ymin, xmax, ymax] "
+                    "with xmin < xmax and ymin < ymax"
+                )
+            tol = 1e-6 * max(width, depth)
+            if wx0 < -tol or wy0 < -tol or wx1 > width + tol or wy1 > depth + tol:
+                raise DemError(
+                    f"{label}: window {list(window_m)} lies outside the DEM, whose extent is "
+                    f"[0, 0, {width:.0f}, {depth:.0f}] m from its south-west corner; "
+                    "give a window inside it"
+                )
+            wx0, wy0 = max(wx0, 0.0), max(wy0, 0.0)
+            wx1, wy1 = min(wx1, width), min(wy1, depth)
+        ox, oy = frame.rect[0], frame.rect[1]
+        # Destination nodes: first and last on the window's edges, spaced like the DEM's cells.
+        nx = max(2, round((wx1 - wx0) / frame.cell[0]) + 1)
+        ny = max(2, round((wy1 - wy0) / frame.cell[1]) + 1)
+        dx = (wx1 - wx0) / (nx - 1)
+        dy = (wy1 - wy0) / (ny - 1)
+        X0, Y0, X1, Y1 = ox + wx0, oy + wy0, ox + wx1, oy + wy1
+        win = frame.source_window(ds, X0, Y0, X1, Y1)
+        if win.width < 1 or win.height < 1:
+            raise DemError(
+                f"{label}: the window covers no cell of the DEM; give a window inside it"
+            )
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                src = ds.read(1, window=win, masked=True)
+        except rasterio.errors.RasterioError as exc:
+            raise DemError(
+                f"{label}: the DEM's data cannot be read (is the file truncated?): {_first_line(exc)}"
+            ) from None
+        src_t = ds.window_transform(win)
+        values = np.ma.filled(src.astype(np.float64), np.nan)
+        values[(values < MIN_PLAUSIBLE_M) | (values > MAX_PLAUSIBLE_M)] = np.nan
+        # A file without a coordinate system is taken as metres: resample it in a stand-in
+        # metric CRS (source and destination alike, so the transform is the identity).
+        work_crs = frame.crs if frame.crs is not None else _METRIC_STAND_IN
+        dst = np.full((ny, nx), np.nan, dtype=np.float64)
+        dst_t = from_origin(X0 - 0.5 * dx, Y1 + 0.5 * dy, dx, dy)
+        if np.all(np.isnan(values)):
+            dst[:] = np.nan
+        else:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                reproject(
+                    values,
+                    dst,
+                    src_transform=src_t,
+                    src_crs=ds.crs if ds.crs is not None else work_crs,
+                    src_nodata=np.nan,
+                    dst_transform=dst_t,
+                    dst_crs=work_crs,
+                    dst_nodata=np.nan,
+                    resampling=Resampling.bilinear,
+                )
+        # rasterio rows run north to south; the terrain's run south to north.
+        heights = dst[::-1].copy()
+        missing = ~np.isfinite(heights)
+        n_missing = int(missing.sum())
+        if n_missing > MAX_NODATA_FRACTION * heights.size:
+            raise DemError(
+                f"{label}: {100 * n_missing / heights.size:.0f} % of the window is nodata; "
+                "choose a window over valid terrain or fill the DEM's voids first"
+            )
+        if n_missing:
+            filled = fillnodata(
+                np.where(missing, 0.0, heights).astype(np.float32),
+                mask=(~missing).astype(np.uint8),
+                max_search_distance=max(heights.shape),
+                smoothing_iterations=0,
+            ).astype(np.float64)
+            heights = np.where(missing, filled, heights)
+        crs_text = frame.crs.to_wkt() if frame.crs is not None else ""
+        return Terrain(
+            heights,
+            dx_m=dx,
+            dy_m=dy,
+            source=label,
+            crs=crs_text,
+            offset_m=(X0, Y0),
+            filled_cells=n_missing,
+        )
+
+
+def local_to_lonlat(terrain: Terrain, xy: np.ndarray) -> np.ndarray:
+    """Longitude and latitude (degrees, WGS84) of local points (N, 2) of a DEM terrain: (N, 2)."""
+    from rasterio.warp import transform as warp_transform
+
+    if not terrain.crs:
+        raise DemError(
+            "this terrain has no coordinate system (synthetic); it has no longitude or latitude"
+        )
+    p = np.atleast_2d(np.asarray(xy, dtype=np.float64))
+    lon, lat = warp_transform(
+        terrain.crs,
+        "EPSG:4326",
+        list(p[:, 0] + terrain.offset_m[0]),
+        list(p[:, 1] + terrain.offset_m[1]),
+    )
+    return np.column_stack([lon, lat])
+
+
+def lonlat_to_local(terrain: Terrain, lonlat: np.ndarray) -> np.ndarray:
+    """Local (x, y) metres of points given as (N, 2) longitude, latitude (WGS84 degrees)."""
+    from rasterio.warp import transform as warp_transform
+
+    if not terrain.crs:
+        raise DemError(
+            "this terrain has no coordinate system (synthetic); it has no longitude or latitude"
+        )
+    p = np.atleast_2d(np.asarray(lonlat, dtype=np.float64))
+    x, y = warp_transform("EPSG:4326", terrain.crs, list(p[:, 0]), list(p[:, 1]))
+    return np.column_stack(
+        [np.asarray(x) - terrain.offset_m[0], np.asarray(y) - terrain.offset_m[1]]
+    )

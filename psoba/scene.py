@@ -1,0 +1,529 @@
+"""Scenes: terrain, mission, airspace and obstacles, loaded from TOML into frozen dataclasses.
+
+A scene is data (``../shared/DESIGN.md``, "Scenes"). Every coordinate is local ENU metres with
+the origin at the south-west corner of the scene's terrain; every height given in a scene file is
+above the ground under it (``agl``), and is turned into an absolute altitude here, once.
+
+Obstacles and their geometry (all vectorised over points of shape (N, 3)):
+    - a building is a box standing on the ground: footprint ``center ± size/2`` (axis-aligned),
+      roof at the terrain height under its centre plus its height;
+    - a no-fly zone is a vertical cylinder from the ground up to ``height`` above the ground at
+      its centre (unbounded by default), or a cone (the paper's "spikes") whose radius shrinks
+      linearly from ``radius`` on the ground to 0 at ``height``;
+    - a threat source (paper Eq. 4) is a point ``center`` (its third coordinate above the ground)
+      with a radius inside which the vehicle must not go and a threat factor ``T`` that weighs
+      the ``T/d`` cost the planner pays at distance d.
+
+``depth`` functions return how far inside an obstacle each point is (metres, 0 outside): a
+graded measure the planner's penalties are proportional to.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from .dem import load_dem
+from .errors import InputError, SceneError
+from .terrain import Peak, Terrain, synthetic_terrain
+
+
+# ------------------------------------------------------------------ obstacles
+@dataclass(frozen=True)
+class Building:
+    """A box standing on the ground. ``size_m`` = (width east, depth north, height)."""
+
+    center_m: tuple[float, float]
+    size_m: tuple[float, float, float]
+    roof_m: float  # absolute altitude of the roof
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class NoFlyZone:
+    """A vertical cylinder or cone standing on the ground (``top_m`` absolute, inf = unbounded)."""
+
+    center_m: tuple[float, float]
+    radius_m: float
+    base_m: float
+    top_m: float
+    shape: Literal["cylinder", "cone"] = "cylinder"
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class Threat:
+    """A point threat source at ``center_m`` (absolute), no-go ``radius_m``, factor ``factor``."""
+
+    center_m: tuple[float, float, float]
+    radius_m: float
+    factor: float
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class Mission:
+    """Start and goal as absolute ENU points, with the heights above ground they were given as."""
+
+    start_m: tuple[float, float, float]
+    goal_m: tuple[float, float, float]
+    start_agl_m: float
+    goal_agl_m: float
+
+
+@dataclass(frozen=True)
+class Airspace:
+    """Where the vehicle may fly: between ``min_clearance_m`` and ``ceiling_agl_m`` above ground.
+
+    ``min_clearance_m`` is the paper's minimum safe distance from the surface (d_min, 0.5 in the
+    paper's scene); ``ceiling_agl_m`` its maximum altitude (inf when the scene sets none).
+    """
+
+    ceiling_agl_m: float = math.inf
+    min_clearance_m: float = 0.5
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A planning and flight scene. Build it with :func:`load_scene`."""
+
+    name: str
+    terrain: Terrain
+    mission: Mission
+    airspace: Airspace
+    buildings: tuple[Building, ...] = ()
+    no_fly: tuple[NoFlyZone, ...] = ()
+    threats: tuple[Threat, ...] = ()
+    description: str = ""
+    path: str = ""
+
+    def __post_init__(self) -> None:
+        # Obstacles as arrays, once, for the vectorised queries.
+        b = self.buildings
+        arr = {
+            "b_lo": np.array(
+                [[c[0] - s[0] / 2, c[1] - s[1] / 2] for c, s in ((x.center_m, x.size_m) for x in b)]
+            ).reshape(-1, 2),
+            "b_hi": np.array(
+                [[c[0] + s[0] / 2, c[1] + s[1] / 2] for c, s in ((x.center_m, x.size_m) for x in b)]
+            ).reshape(-1, 2),
+            "b_roof": np.array([x.roof_m for x in b], dtype=float),
+            "n_c": np.array([z.center_m for z in self.no_fly], dtype=float).reshape(-1, 2),
+            "n_r": np.array([z.radius_m for z in self.no_fly], dtype=float),
+            "n_base": np.array([z.base_m for z in self.no_fly], dtype=float),
+            "n_top": np.array([z.top_m for z in self.no_fly], dtype=float),
+            "n_cone": np.array([z.shape == "cone" for z in self.no_fly], dtype=bool),
+            "t_c": np.array([t.center_m for t in self.threats], dtype=float).reshape(-1, 3),
+            "t_r": np.array([t.radius_m for t in self.threats], dtype=float),
+            "t_f": np.array([t.factor for t in self.threats], dtype=float),
+        }
+        for v in arr.values():
+            v.setflags(write=False)
+        object.__setattr__(self, "_arr", arr)
+
+    # -------------------------------------------------------------- geometry
+    def building_depth(self, xyz: np.ndarray) -> np.ndarray:
+        """(...) metres inside the deepest building (distance to leave it by a wall or the roof)."""
+        p = np.asarray(xyz, dtype=np.float64)
+        a = self._arr  # type: ignore[attr-defined]
+        if not len(a["b_roof"]):
+            return np.zeros(p.shape[:-1])
+        x = p[..., None, 0]
+        y = p[..., None, 1]
+        z = p[..., None, 2]
+        d = np.minimum.reduce(
+            [
+                x - a["b_lo"][:, 0],
+                a["b_hi"][:, 0] - x,
+                y - a["b_lo"][:, 1],
+                a["b_hi"][:, 1] - y,
+                a["b_roof"] - z,
+            ]
+        )
+        return np.maximum(d, 0.0).max(axis=-1)
+
+    def no_fly_depth(self, xyz: np.ndarray) -> np.ndarray:
+        """(...) metres inside the deepest no-fly zone (horizontally, or below its top)."""
+        p = np.asarray(xyz, dtype=np.float64)
+        a = self._arr  # type: ignore[attr-defined]
+        if not len(a["n_r"]):
+            return np.zeros(p.shape[:-1])
+        dh = np.hypot(p[..., None, 0] - a["n_c"][:, 0], p[..., None, 1] - a["n_c"][:, 1])
+        z = p[..., None, 2]
+        height = a["n_top"] - a["n_base"]
+        with np.errstate(invalid="ignore"):
+            frac = np.where(np.isfinite(height), (z - a["n_base"]) / height, 0.0)
+        r = np.where(a["n_cone"], a["n_r"] * (1.0 - np.clip(frac, 0.0, 1.0)), a["n_r"])
+        d = np.minimum(r - dh, np.where(np.isfinite(a["n_top"]), a["n_top"] - z, np.inf))
+        return np.maximum(d, 0.0).max(axis=-1)
+
+    def threat_distance(self, xyz: np.ndarray) -> np.ndarray:
+        """(..., K) distance in metres from each point to each of the K threat sources."""
+        p = np.asarray(xyz, dtype=np.float64)
+        c = self._arr["t_c"]  # type: ignore[attr-defined]
+        return np.linalg.norm(p[..., None, :] - c, axis=-1)
+
+    def threat_depth(self, xyz: np.ndarray) -> np.ndarray:
+        """(...) metres inside the deepest threat radius."""
+        p = np.asarray(xyz, dtype=np.float64)
+        a = self._arr  # type: ignore[attr-defined]
+        if not len(a["t_r"]):
+            return np.zeros(p.shape[:-1])
+        return np.maximum(a["t_r"] - self.threat_distance(p), 0.0).max(axis=-1)
+
+    @property
+    def threat_factors(self) -> np.ndarray:
+        return self._arr["t_f"]  # type: ignore[attr-defined]
+
+    @property
+    def threat_radii(self) -> np.ndarray:
+        return self._arr["t_r"]  # type: ignore[attr-defined]
+
+
+# ------------------------------------------------------------------ loading
+BUILTIN_SCENES = ("paper", "real_dem")
+
+
+def builtin_scene_path(name: str) -> Path:
+    """The packaged TOML file of a built-in scene."""
+    return Path(str(resources.files("psoba.scenes").joinpath(f"{name}.toml")))
+
+
+class _Reader:
+    """Typed access to a TOML table that records which keys were read, to reject the others."""
+
+    def __init__(self, file: str, table: dict[str, Any], where: str) -> None:
+        self.file, self.table, self.where, self.used = file, table, where, set()
+
+    def err(self, key: str, problem: str, fix: str) -> SceneError:
+        loc = f"{self.where}.{key}" if self.where else key
+        return SceneError(f"{self.file}: {loc}: {problem}; {fix}")
+
+    def has(self, key: str) -> bool:
+        return key in self.table
+
+    def get(self, key: str, default: Any = ...) -> Any:
+        self.used.add(key)
+        if key not in self.table:
+            if default is ...:
+                raise self.err(key, "missing", f"add the key '{key}'")
+            return default
+        return self.table[key]
+
+    def number(self, key: str, default: Any = ..., *, positive=False, nonneg=False) -> float:
+        v = self.get(key, default)
+        if v is default and default is not ...:
+            return v
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
+            raise self.err(key, f"{v!r} is not a finite number", "give a number")
+        if positive and v <= 0:
+            raise self.err(key, f"{v} must be greater than 0", "give a positive number")
+        if nonneg and v < 0:
+            raise self.err(key, f"{v} must not be negative", "give 0 or more")
+        return float(v)
+
+    def vector(self, key: str, n: int, default: Any = ..., *, what: str = "") -> tuple[float, ...]:
+        v = self.get(key, default)
+        if v is default and default is not ...:
+            return v
+        ok = (
+            isinstance(v, list)
+            and len(v) == n
+            and all(
+                isinstance(e, int | float) and not isinstance(e, bool) and math.isfinite(e)
+                for e in v
+            )
+        )
+        if not ok:
+            raise self.err(
+                key, f"{v!r} is not a list of {n} finite numbers", f"give {what or f'{n} numbers'}"
+            )
+        return tuple(float(e) for e in v)
+
+    def string(self, key: str, default: Any = ...) -> str:
+        v = self.get(key, default)
+        if not isinstance(v, str):
+            raise self.err(key, f"{v!r} is not a string", "give a quoted string")
+        return v
+
+    def sub(self, key: str, required: bool = False) -> _Reader | None:
+        v = self.get(key, ... if required else None)
+        if v is None:
+            return None
+        if not isinstance(v, dict):
+            raise self.err(key, "is not a table", f"write it as [{self._child(key)}]")
+        return _Reader(self.file, v, self._child(key))
+
+    def subs(self, key: str) -> list[_Reader]:
+        v = self.get(key, [])
+        if not isinstance(v, list) or not all(isinstance(e, dict) for e in v):
+            raise self.err(
+                key, "is not an array of tables", f"write each entry as [[{self._child(key)}]]"
+            )
+        return [_Reader(self.file, e, f"{self._child(key)}[{i}]") for i, e in enumerate(v)]
+
+    def _child(self, key: str) -> str:
+        return f"{self.where}.{key}" if self.where else key
+
+    def done(self) -> None:
+        extra = sorted(set(self.table) - self.used)
+        if extra:
+            raise self.err(
+                extra[0],
+                "unknown key",
+                f"remove it (known keys here: {', '.join(sorted(self.used))})",
+            )
+
+
+def _load_terrain(r: _Reader, base_dir: Path) -> Terrain:
+    has_dem, has_syn = r.has("dem"), r.has("extent")
+    if has_dem == has_syn:
+        raise r.err(
+            "dem",
+            "give either 'dem' (a DEM) or 'extent' with 'peaks' (synthetic terrain)",
+            "set exactly one of them",
+        )
+    if has_dem:
+        dem = r.string("dem")
+        window = r.vector("window", 4, None, what="[xmin, ymin, xmax, ymax] in metres")
+        try:
+            terrain = load_dem(dem, base_dir, window)
+        except InputError as exc:
+            raise SceneError(f"{r.file}: {r.where}.dem: {exc}") from None
+        r.done()
+        return terrain
+    extent = r.vector("extent", 2, what="[width, depth] in metres")
+    if min(extent) <= 0:
+        raise r.err(
+            "extent", f"{list(extent)} must be positive", "give [width, depth] > 0 in metres"
+        )
+    cell = r.number("cell", 1.0, positive=True)
+    if max(extent) / cell > 4000:
+        raise r.err("cell", f"{cell} m makes a grid over 4000 nodes wide", "give a larger cell")
+    base = r.number("base", 0.0)
+    peaks = []
+    for p in r.subs("peaks"):
+        c = p.vector("center", 2, what="[x, y] in metres")
+        h = p.number("height")
+        s = p.vector("spread", 2, what="[sx, sy] in metres")
+        if min(s) <= 0:
+            raise p.err("spread", f"{list(s)} must be positive", "give [sx, sy] > 0 in metres")
+        p.done()
+        peaks.append(Peak(c, h, s))
+    r.done()
+    return synthetic_terrain(extent, cell, tuple(peaks), base)
+
+
+def _check_point(file: str, where: str, xyz: np.ndarray, agl: float, scene: Scene) -> None:
+    t = scene.terrain
+    if not t.contains(xyz[None, :2])[0]:
+        xmin, ymin, xmax, ymax = t.bounds
+        raise SceneError(
+            f"{file}: {where}: ({xyz[0]:.1f}, {xyz[1]:.1f}) is outside the terrain "
+            f"[{xmin:.0f}, {xmax:.0f}] × [{ymin:.0f}, {ymax:.0f}] m; move it inside"
+        )
+    if agl < 0:
+        raise SceneError(
+            f"{file}: {where}: {agl} m is below the ground; give a height above ground ≥ 0"
+        )
+    if agl > scene.airspace.ceiling_agl_m:
+        raise SceneError(
+            f"{file}: {where}: {agl} m above ground is over the ceiling of "
+            f"{scene.airspace.ceiling_agl_m:g} m; lower it or raise airspace.ceiling_agl"
+        )
+    p = xyz[None, :]
+    for test, what in (
+        (scene.building_depth, "inside a building"),
+        (scene.no_fly_depth, "inside a no-fly zone"),
+        (scene.threat_depth, "inside a threat radius"),
+    ):
+        if test(p)[0] > 0:
+            raise SceneError(
+                f"{file}: {where}: ({xyz[0]:.1f}, {xyz[1]:.1f}, {agl:g} m above ground) is {what}; move it out"
+            )
+
+
+def load_scene(spec: str | Path) -> Scene:
+    """Load a scene: a built-in name (``paper``, ``real_dem``) or a path to a .toml file.
+
+    Raises:
+        SceneError: with a one-line message naming the file, the key and the fix.
+    """
+    spec = str(spec)
+    if spec in BUILTIN_SCENES:
+        path = builtin_scene_path(spec)
+    elif spec.endswith(".toml") or "/" in spec or Path(spec).exists():
+        path = Path(spec)
+    else:
+        raise SceneError(
+            f"unknown scene {spec!r}; give a built-in scene ({', '.join(BUILTIN_SCENES)}) or a path to a .toml file"
+        )
+    file = str(path)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise SceneError(
+            f"scene file not found: {file}; give a built-in scene ({', '.join(BUILTIN_SCENES)}) or an existing .toml file"
+        ) from None
+    except OSError as exc:
+        raise SceneError(
+            f"{file}: cannot be read ({exc.strerror}); check the path and its permissions"
+        ) from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise SceneError(f"{file}: not a text file; a scene is a UTF-8 TOML file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
+
+    r = _Reader(file, data, "")
+    name = r.string("name", path.stem)
+    if not name or any(ch in name for ch in "/\\\0") or name.strip() != name:
+        raise r.err(
+            "name", f"{name!r} cannot name output files", "use letters, digits, '-' and '_'"
+        )
+    description = r.string("description", "")
+    terrain = _load_terrain(r.sub("terrain", required=True), path.parent)  # type: ignore[arg-type]
+
+    air = Airspace()
+    ar = r.sub("airspace")
+    if ar is not None:
+        air = Airspace(
+            ceiling_agl_m=ar.number("ceiling_agl", math.inf, positive=True),
+            min_clearance_m=ar.number("min_clearance", 0.5, nonneg=True),
+        )
+        ar.done()
+        if air.ceiling_agl_m <= air.min_clearance_m:
+            raise ar.err(
+                "ceiling_agl",
+                f"{air.ceiling_agl_m} m is not above min_clearance {air.min_clearance_m} m",
+                "raise the ceiling",
+            )
+
+    buildings = []
+    for b in r.subs("buildings"):
+        c = b.vector("center", 2, what="[x, y] in metres")
+        s = b.vector("size", 3, what="[width, depth, height] in metres")
+        if min(s) <= 0:
+            raise b.err(
+                "size",
+                f"{list(s)} has a size that is not positive",
+                "give width, depth and height > 0 in metres",
+            )
+        bname = b.string("name", "")
+        b.done()
+        ground = (
+            float(terrain.height(np.array(c))) if terrain.contains(np.array(c)[None])[0] else None
+        )
+        if ground is None:
+            raise b.err(
+                "center", f"{list(c)} is outside the terrain", "move the building onto the terrain"
+            )
+        buildings.append(Building(c, s, ground + s[2], bname))
+
+    zones = []
+    for z in r.subs("no_fly"):
+        c = z.vector("center", 2, what="[x, y] in metres")
+        rad = z.number("radius", positive=True)
+        shape = z.string("shape", "cylinder")
+        if shape not in ("cylinder", "cone"):
+            raise z.err(
+                "shape", f"{shape!r} is not a shape of no-fly zone", "give 'cylinder' or 'cone'"
+            )
+        height = z.number("height", math.inf, positive=True)
+        if shape == "cone" and not math.isfinite(height):
+            raise z.err(
+                "height", "a cone needs a height", "give the cone's height above ground in metres"
+            )
+        zname = z.string("name", "")
+        z.done()
+        ground = float(terrain.height(np.array(c)))
+        zones.append(NoFlyZone(c, rad, ground, ground + height, shape, zname))  # type: ignore[arg-type]
+
+    threats = []
+    for t in r.subs("threats"):
+        c = t.vector("center", 3, what="[x, y, height above ground] in metres")
+        rad = t.number("radius", nonneg=True)
+        factor = t.number("factor", 1.0, nonneg=True)
+        tname = t.string("name", "")
+        t.done()
+        ground = float(terrain.height(np.array(c[:2])))
+        threats.append(Threat((c[0], c[1], ground + c[2]), rad, factor, tname))
+
+    m = r.sub("mission", required=True)
+    assert m is not None
+    start = m.vector("start", 3, what="[x, y, height above ground] in metres")
+    goal = m.vector("goal", 3, what="[x, y, height above ground] in metres")
+    m.done()
+    r.done()
+
+    def absolute(p):
+        return np.array([p[0], p[1], float(terrain.height(np.array(p[:2]))) + p[2]])
+
+    s_abs, g_abs = absolute(start), absolute(goal)
+    scene = Scene(
+        name=name,
+        terrain=terrain,
+        mission=Mission(
+            tuple(float(v) for v in s_abs),  # type: ignore[arg-type]
+            tuple(float(v) for v in g_abs),  # type: ignore[arg-type]
+            start[2],
+            goal[2],
+        ),
+        airspace=air,
+        buildings=tuple(buildings),
+        no_fly=tuple(zones),
+        threats=tuple(threats),
+        description=description,
+        path=file,
+    )
+    _check_point(file, "mission.start", s_abs, start[2], scene)
+    _check_point(file, "mission.goal", g_abs, goal[2], scene)
+    if math.hypot(goal[0] - start[0], goal[1] - start[1]) < 1e-6:
+        raise SceneError(
+            f"{file}: mission.goal: it stands directly above or at the start; move the goal away from the start"
+        )
+    return scene
+
+
+@dataclass(frozen=True)
+class LineSurvey:
+    """What stands in the way of the straight line from start to goal."""
+
+    length_m: float
+    horizontal_m: float
+    climb_m: float
+    under_terrain_frac: float
+    max_depth_m: float  # deepest point of the line under the terrain
+    in_buildings_m: float
+    in_no_fly_m: float
+    in_threats_m: float
+    above_ceiling_frac: float
+
+
+def survey_straight_line(scene: Scene, samples: int = 4001) -> LineSurvey:
+    """Sample the straight start→goal line and measure how much of it is blocked."""
+    s = np.asarray(scene.mission.start_m)
+    g = np.asarray(scene.mission.goal_m)
+    t = np.linspace(0.0, 1.0, samples)[:, None]
+    p = s + (g - s) * t
+    length = float(np.linalg.norm(g - s))
+    step = length / (samples - 1)
+    clear = scene.terrain.clearance(p)
+    return LineSurvey(
+        length_m=length,
+        horizontal_m=float(np.linalg.norm((g - s)[:2])),
+        climb_m=float(g[2] - s[2]),
+        under_terrain_frac=float(np.mean(clear < 0)),
+        max_depth_m=float(max(0.0, -clear.min())),
+        in_buildings_m=float(np.sum(scene.building_depth(p) > 0) * step),
+        in_no_fly_m=float(np.sum(scene.no_fly_depth(p) > 0) * step),
+        in_threats_m=float(np.sum(scene.threat_depth(p) > 0) * step),
+        above_ceiling_frac=float(np.mean(clear > scene.airspace.ceiling_agl_m)),
+    )

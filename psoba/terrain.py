@@ -1,0 +1,186 @@
+"""Terrain: a height field on a regular grid in local ENU metres, with vectorised queries.
+
+The grid holds heights at nodes ``x_i = x0 + i·dx``, ``y_j = y0 + j·dy`` (row ``j`` = south to
+north, column ``i`` = west to east). Between nodes the height is bilinear, the same model the
+planner's cost and the flight simulator's ground contact use, so both see one terrain.
+
+Queries outside the grid are clamped to its edge (the terrain is continued flat outward); use
+:meth:`Terrain.contains` to tell whether points are over the grid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+
+
+@dataclass(frozen=True, eq=False)
+class Terrain:
+    """A height field.
+
+    Attributes:
+        heights_m: (ny, nx) float64 heights above sea level in metres, row 0 the southern edge.
+            Read-only.
+        dx_m, dy_m: node spacing east and north, metres.
+        x0_m, y0_m: position of node (0, 0), metres (0 for terrain built by this project).
+        source: where the heights came from (a file path, ``builtin:…`` or ``synthetic``).
+        crs: the projected coordinate system the local frame is a shifted copy of (PROJ string
+            or WKT), empty for synthetic terrain.
+        offset_m: (east, north) of the local origin in ``crs`` coordinates.
+        filled_cells: number of nodata nodes filled by interpolation when the DEM was loaded.
+    """
+
+    heights_m: np.ndarray
+    dx_m: float
+    dy_m: float
+    x0_m: float = 0.0
+    y0_m: float = 0.0
+    source: str = "synthetic"
+    crs: str = ""
+    offset_m: tuple[float, float] = (0.0, 0.0)
+    filled_cells: int = 0
+    _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        h = np.array(self.heights_m, dtype=np.float64)
+        if h.ndim != 2 or h.shape[0] < 2 or h.shape[1] < 2:
+            raise InputError(
+                f"terrain needs a grid of at least 2 × 2 heights, got shape {h.shape}; "
+                "use a larger DEM window"
+            )
+        if not np.all(np.isfinite(h)):
+            raise InputError(
+                f"terrain has {int(np.sum(~np.isfinite(h)))} heights that are NaN or infinite; "
+                "fill or crop the nodata cells"
+            )
+        for name in ("dx_m", "dy_m"):
+            v = float(getattr(self, name))
+            if not (np.isfinite(v) and v > 0):
+                raise InputError(
+                    f"terrain spacing {name} = {v} must be a positive number of metres"
+                )
+        h.setflags(write=False)
+        object.__setattr__(self, "heights_m", h)
+        # Cell-wise partial derivatives of the bilinear surface are evaluated on demand; store
+        # the node differences once so that slope queries are as cheap as height queries.
+        ddx = np.diff(h, axis=1) / self.dx_m  # (ny, nx-1)
+        ddy = np.diff(h, axis=0) / self.dy_m  # (ny-1, nx)
+        ddx.setflags(write=False)
+        ddy.setflags(write=False)
+        object.__setattr__(self, "_grad", (ddx, ddy))
+
+    # ------------------------------------------------------------------ extent
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(ny, nx) nodes."""
+        return self.heights_m.shape  # type: ignore[return-value]
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(xmin, ymin, xmax, ymax) of the node hull, metres."""
+        ny, nx = self.shape
+        return (
+            self.x0_m,
+            self.y0_m,
+            self.x0_m + (nx - 1) * self.dx_m,
+            self.y0_m + (ny - 1) * self.dy_m,
+        )
+
+    @property
+    def width_m(self) -> float:
+        return self.bounds[2] - self.bounds[0]
+
+    @property
+    def depth_m(self) -> float:
+        return self.bounds[3] - self.bounds[1]
+
+    @property
+    def elevation_range_m(self) -> tuple[float, float]:
+        return float(self.heights_m.min()), float(self.heights_m.max())
+
+    def contains(self, xy: np.ndarray, margin_m: float = 0.0) -> np.ndarray:
+        """(N,) bool: whether each of the (N, ≥2) points lies over the grid (edges included)."""
+        p = np.asarray(xy, dtype=np.float64)
+        xmin, ymin, xmax, ymax = self.bounds
+        tol = 1e-9 * max(1.0, xmax - xmin, ymax - ymin)
+        return (
+            (p[..., 0] >= xmin + margin_m - tol)
+            & (p[..., 0] <= xmax - margin_m + tol)
+            & (p[..., 1] >= ymin + margin_m - tol)
+            & (p[..., 1] <= ymax - margin_m + tol)
+        )
+
+    # ----------------------------------------------------------------- queries
+    def _cell(self, xy: np.ndarray):
+        p = np.asarray(xy, dtype=np.float64)
+        ny, nx = self.shape
+        fx = np.clip((p[..., 0] - self.x0_m) / self.dx_m, 0.0, nx - 1.0)
+        fy = np.clip((p[..., 1] - self.y0_m) / self.dy_m, 0.0, ny - 1.0)
+        i = np.minimum(fx.astype(np.intp), nx - 2)
+        j = np.minimum(fy.astype(np.intp), ny - 2)
+        return i, j, fx - i, fy - j
+
+    def height(self, xy: np.ndarray) -> np.ndarray:
+        """Terrain height (metres above sea level) under points of shape (..., ≥2): (...)."""
+        i, j, tx, ty = self._cell(xy)
+        h = self.heights_m
+        h00 = h[j, i]
+        h10 = h[j, i + 1]
+        h01 = h[j + 1, i]
+        h11 = h[j + 1, i + 1]
+        # Bilinear: H = (1-tx)(1-ty)h00 + tx(1-ty)h10 + (1-tx)ty h01 + tx ty h11
+        return h00 + tx * (h10 - h00) + ty * (h01 - h00) + tx * ty * (h11 - h10 - h01 + h00)
+
+    def clearance(self, xyz: np.ndarray) -> np.ndarray:
+        """Height above the terrain (metres, negative underground) of points (..., 3): (...)."""
+        p = np.asarray(xyz, dtype=np.float64)
+        return p[..., 2] - self.height(p)
+
+    def gradient(self, xy: np.ndarray) -> np.ndarray:
+        """(∂H/∂x, ∂H/∂y) of the bilinear surface at points (..., ≥2): (..., 2), metres/metre."""
+        i, j, tx, ty = self._cell(xy)
+        ddx, ddy = self._grad
+        gx = (1.0 - ty) * ddx[j, i] + ty * ddx[j + 1, i]
+        gy = (1.0 - tx) * ddy[j, i] + tx * ddy[j, i + 1]
+        return np.stack([gx, gy], axis=-1)
+
+    def slope(self, xy: np.ndarray) -> np.ndarray:
+        """Terrain slope angle in radians at points (..., ≥2): (...)."""
+        g = self.gradient(xy)
+        return np.arctan(np.hypot(g[..., 0], g[..., 1]))
+
+
+@dataclass(frozen=True)
+class Peak:
+    """A Gaussian hill of a synthetic terrain: H += height·exp(−((x−cx)/sx)² − ((y−cy)/sy)²)."""
+
+    center_m: tuple[float, float]
+    height_m: float
+    spread_m: tuple[float, float]
+
+
+def synthetic_terrain(
+    extent_m: tuple[float, float], cell_m: float, peaks: tuple[Peak, ...], base_m: float = 0.0
+) -> Terrain:
+    """Terrain of Gaussian peaks on a flat base, the way the paper's MATLAB scene is built.
+
+    Args:
+        extent_m: (width east, depth north) in metres; the grid covers [0, w] × [0, d].
+        cell_m: node spacing in metres.
+        peaks: the hills.
+        base_m: height of the flat ground.
+    """
+    w, d = (float(v) for v in extent_m)
+    nx = round(w / cell_m) + 1
+    ny = round(d / cell_m) + 1
+    x = np.linspace(0.0, w, nx)
+    y = np.linspace(0.0, d, ny)
+    xx, yy = np.meshgrid(x, y)
+    h = np.full_like(xx, float(base_m))
+    for pk in peaks:
+        (cx, cy), (sx, sy) = pk.center_m, pk.spread_m
+        h += pk.height_m * np.exp(-(((xx - cx) / sx) ** 2) - ((yy - cy) / sy) ** 2)
+    return Terrain(h, dx_m=w / (nx - 1), dy_m=d / (ny - 1), source="synthetic")

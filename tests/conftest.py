@@ -1,0 +1,57 @@
+"""Shared fixtures: scene files written by the tests themselves."""
+
+import textwrap
+from pathlib import Path
+
+import pytest
+
+BASE_SCENE = """
+name = "flat"
+[terrain]
+extent = [200.0, 100.0]
+cell = 5.0
+base = 50.0
+[[terrain.peaks]]
+center = [100.0, 50.0]
+height = 30.0
+spread = [20.0, 20.0]
+[mission]
+start = [10.0, 10.0, 5.0]
+goal = [190.0, 90.0, 5.0]
+[airspace]
+ceiling_agl = 80.0
+min_clearance = 1.0
+[[buildings]]
+center = [40.0, 60.0]
+size = [10.0, 20.0, 15.0]
+[[no_fly]]
+center = [150.0, 30.0]
+radius = 10.0
+[[no_fly]]
+center = [60.0, 20.0]
+radius = 8.0
+shape = "cone"
+height = 40.0
+[[threats]]
+center = [120.0, 80.0, 10.0]
+radius = 5.0
+factor = 2.0
+"""
+
+
+@pytest.fixture
+def write_scene(tmp_path):
+    """write_scene(text=BASE_SCENE, replace={old: new}) -> Path of a scene file."""
+
+    def _write(
+        text: str = BASE_SCENE, replace: dict[str, str] | None = None, name="scene.toml"
+    ) -> Path:
+        body = textwrap.dedent(text)
+        for old, new in (replace or {}).items():
+            assert old in body, f"test bug: {old!r} not in the scene text"
+            body = body.replace(old, new)
+        p = tmp_path / name
+        p.write_text(body)
+        return p
+
+    return _write

@@ -1,0 +1,257 @@
+"""DEM loading: every format round-trips through a file the test writes; orientation; nodata."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import rasterio
+from matplotlib import cbook
+from rasterio.transform import from_origin
+
+from psoba.dem import dem_extent_m, load_dem, local_to_lonlat, lonlat_to_local
+from psoba.errors import DemError
+
+
+def plane(x, y):
+    return 100.0 + 0.1 * x + 0.05 * y
+
+
+def write_tif(path, elev, transform, crs, nodata=None):
+    with rasterio.open(
+        path,
+        "w",
+        driver="GTiff",
+        height=elev.shape[0],
+        width=elev.shape[1],
+        count=1,
+        dtype=elev.dtype,
+        crs=crs,
+        transform=transform,
+        nodata=nodata,
+    ) as ds:
+        ds.write(elev, 1)
+    return path
+
+
+def projected_plane_tif(tmp_path, nodata_cells=(), cell=30.0, shape=(40, 50)):
+    ny, nx = shape
+    # Cell centres in the local frame: the south-west cell centre is (0, 0).
+    lx = np.arange(nx) * cell
+    ly = (ny - 1 - np.arange(ny)) * cell  # row 0 is the north edge
+    elev = plane(lx[None, :], ly[:, None]).astype(np.float32)
+    for r, c in nodata_cells:
+        elev[r, c] = -9999.0
+    t = from_origin(500000.0, 4000000.0, cell, cell)
+    return write_tif(tmp_path / "utm.tif", elev, t, "EPSG:32616", nodata=-9999.0)
+
+
+def test_projected_geotiff_round_trip(tmp_path):
+    ter = load_dem(str(projected_plane_tif(tmp_path)))
+    assert ter.shape == (40, 50)
+    assert ter.width_m == pytest.approx(49 * 30.0)
+    assert ter.depth_m == pytest.approx(39 * 30.0)
+    pts = np.random.default_rng(1).uniform([0, 0], [ter.width_m, ter.depth_m], size=(200, 2))
+    np.testing.assert_allclose(ter.height(pts), plane(pts[:, 0], pts[:, 1]), atol=1e-3)
+    assert ter.filled_cells == 0
+
+
+def test_window_is_a_windowed_read_of_the_same_heights(tmp_path):
+    path = str(projected_plane_tif(tmp_path))
+    win = (300.0, 150.0, 900.0, 750.0)
+    ter = load_dem(path, window_m=win)
+    assert ter.bounds == pytest.approx((0.0, 0.0, 600.0, 600.0))
+    pts = np.random.default_rng(2).uniform(0, 600, size=(100, 2))
+    np.testing.assert_allclose(
+        ter.height(pts), plane(pts[:, 0] + 300.0, pts[:, 1] + 150.0), atol=1e-3
+    )
+
+
+def test_geographic_geotiff_is_projected_to_metres_north_up(tmp_path):
+    lon0, lat0, res = -84.5, 36.5, 1 / 1200
+    ny, nx = 120, 150
+    lon = lon0 + (np.arange(nx) + 0.5) * res
+    lat = lat0 + (ny - np.arange(ny) - 0.5) * res  # row 0 north
+    elev = (200.0 + 1000.0 * (lon[None, :] - lon0) + 3000.0 * (lat[:, None] - lat0)).astype(
+        np.float32
+    )
+    path = write_tif(
+        tmp_path / "geo.tif", elev, from_origin(lon0, lat0 + ny * res, res, res), "EPSG:4326"
+    )
+    ter = load_dem(str(path))
+    # 0.1° of latitude is about 11.1 km, 0.125° of longitude at 36.55° N about 11.2 km.
+    assert ter.depth_m == pytest.approx((ny - 1) * res * 110_990, rel=3e-3)
+    assert ter.width_m == pytest.approx(
+        (nx - 1) * res * 111_320 * np.cos(np.radians(36.55)), rel=3e-3
+    )
+    pts = np.random.default_rng(3).uniform([0, 0], [ter.width_m, ter.depth_m], size=(200, 2))
+    ll = local_to_lonlat(ter, pts)
+    expect = 200.0 + 1000.0 * (ll[:, 0] - lon0) + 3000.0 * (ll[:, 1] - lat0)
+    np.testing.assert_allclose(ter.height(pts), expect, atol=0.05)
+    # north is up: going north raises the heights by 3000 m per degree
+    assert (
+        ter.height(np.array([[100.0, 5000.0]]))[0] > ter.height(np.array([[100.0, 0.0]]))[0] + 100
+    )
+    np.testing.assert_allclose(lonlat_to_local(ter, ll), pts, atol=1e-6)
+
+
+def test_srtm_hgt_round_trip_with_voids_filled(tmp_path):
+    n = 1201  # SRTM3: 3 arc-seconds, tile N36W085 spans 36–37 N, 85–84 W, rows from the north
+    rows, cols = np.mgrid[0:n, 0:n]
+    elev = (300 + (n - 1 - rows) // 4 + cols // 8).astype(">i2")
+    elev[600, 600] = -32768  # a void
+    path = tmp_path / "N36W085.hgt"
+    path.write_bytes(elev.tobytes())
+    ter = load_dem(str(path), window_m=(40_000.0, 50_000.0, 45_000.0, 55_000.0))
+    assert ter.width_m == pytest.approx(5000.0) and ter.depth_m == pytest.approx(5000.0)
+    lo, hi = ter.elevation_range_m
+    assert 300 < lo < hi < 300 + 300 + 150
+    # north-up: the tile's heights grow north and east
+    assert ter.height(np.array([[2500.0, 4900.0]]))[0] > ter.height(np.array([[2500.0, 100.0]]))[0]
+    full = load_dem(str(path), window_m=(20_000.0, 45_000.0, 70_000.0, 66_000.0))
+    assert full.filled_cells >= 1
+    assert np.all(np.isfinite(full.heights_m))
+    assert full.elevation_range_m[0] > 300  # the void was not read as −32768 m
+
+
+def test_esri_ascii_round_trip(tmp_path):
+    ny, nx, cell = 20, 30, 10.0
+    lx = np.arange(nx) * cell
+    ly = (ny - 1 - np.arange(ny)) * cell
+    elev = plane(lx[None, :], ly[:, None])
+    head = f"ncols {nx}\nnrows {ny}\nxllcorner 1000.0\nyllcorner 2000.0\ncellsize {cell}\nNODATA_value -9999\n"
+    body = "\n".join(" ".join(f"{v:.3f}" for v in row) for row in elev)
+    path = tmp_path / "dem.asc"
+    path.write_text(head + body + "\n")
+    ter = load_dem(str(path))
+    assert ter.shape == (ny, nx)
+    pts = np.random.default_rng(4).uniform([0, 0], [ter.width_m, ter.depth_m], size=(100, 2))
+    np.testing.assert_allclose(ter.height(pts), plane(pts[:, 0], pts[:, 1]), atol=1e-3)
+
+
+def test_npz_metric_round_trip(tmp_path):
+    ny, nx, cell = 25, 35, 20.0
+    lx = np.arange(nx) * cell
+    ly = (ny - 1 - np.arange(ny)) * cell
+    path = tmp_path / "dem.npz"
+    np.savez(path, elevation=plane(lx[None, :], ly[:, None]), cell_m=cell)
+    ter = load_dem(str(path))
+    pts = np.random.default_rng(5).uniform([0, 0], [ter.width_m, ter.depth_m], size=(100, 2))
+    np.testing.assert_allclose(ter.height(pts), plane(pts[:, 0], pts[:, 1]), atol=1e-3)
+
+
+def test_relative_path_resolves_against_base_dir(tmp_path):
+    projected_plane_tif(tmp_path)
+    ter = load_dem("utm.tif", base_dir=tmp_path)
+    assert ter.shape == (40, 50)
+
+
+# ------------------------------------------------------------ the built-in DEM
+def test_jacksboro_north_is_north():
+    raw = cbook.get_sample_data("jacksboro_fault_dem.npz")
+    z = raw["elevation"].astype(float)
+    lon_w, lon_e = sorted([float(raw["xmin"]), float(raw["xmax"])])
+    lat_s, lat_n = sorted([float(raw["ymin"]), float(raw["ymax"])])
+    assert (lon_w, lat_s, lat_n) == pytest.approx((-84.41375, 36.44625, 36.7329167), abs=1e-5)
+    ter = load_dem("builtin:jacksboro")
+    # The local frame's corners are the DEM's corners (inset by half a cell).
+    sw, ne = local_to_lonlat(ter, np.array([[0.0, 0.0], [ter.width_m, ter.depth_m]]))
+    assert sw == pytest.approx([lon_w, lat_s], abs=2e-3)
+    assert ne == pytest.approx([lon_e, lat_n], abs=2e-3)
+    # Compare with the raw array read north-first (row 0 = 36.73 N) at many cell centres: the
+    # same heights; read south-first they would differ by hundreds of metres.
+    rng = np.random.default_rng(6)
+    r = rng.integers(5, z.shape[0] - 5, 300)
+    c = rng.integers(5, z.shape[1] - 5, 300)
+    res = (lon_e - lon_w) / z.shape[1]
+    ll = np.column_stack([lon_w + (c + 0.5) * res, lat_n - (r + 0.5) * res])
+    got = ter.height(lonlat_to_local(ter, ll))
+    assert np.median(np.abs(got - z[r, c])) < 10.0
+    assert np.median(np.abs(got - z[z.shape[0] - 1 - r, c])) > 50.0
+    # Jellico, Tennessee (36.5876 N, 84.1269 W) lies in a valley at about 300 m.
+    jellico = lonlat_to_local(ter, np.array([[-84.1269, 36.5876]]))
+    assert 280.0 < ter.height(jellico)[0] < 360.0
+    assert ter.elevation_range_m == pytest.approx((236.0, 1076.0), abs=10.0)
+
+
+# ------------------------------------------------------------ bad DEMs
+def test_missing_file(tmp_path):
+    with pytest.raises(DemError, match="not found"):
+        load_dem(str(tmp_path / "nope.tif"))
+
+
+def test_not_a_dem(tmp_path):
+    p = tmp_path / "fake.tif"
+    p.write_text("this is not a GeoTIFF\n")
+    with pytest.raises(DemError, match="not a readable DEM"):
+        load_dem(str(p))
+
+
+def test_truncated_geotiff(tmp_path):
+    ny, nx = 400, 400
+    elev = np.random.default_rng(7).uniform(100, 200, (ny, nx)).astype(np.float32)
+    p = write_tif(tmp_path / "full.tif", elev, from_origin(0, 12000, 30, 30), "EPSG:32616")
+    data = p.read_bytes()
+    cut = tmp_path / "cut.tif"
+    cut.write_bytes(data[: len(data) // 3])
+    with pytest.raises(DemError) as exc:
+        load_dem(str(cut))
+    assert "\n" not in str(exc.value)
+
+
+def test_all_nodata_is_refused(tmp_path):
+    elev = np.full((20, 20), -9999.0, dtype=np.float32)
+    p = write_tif(
+        tmp_path / "void.tif", elev, from_origin(0, 600, 30, 30), "EPSG:32616", nodata=-9999.0
+    )
+    with pytest.raises(DemError, match="nodata"):
+        load_dem(str(p))
+
+
+def test_nan_everywhere_is_refused(tmp_path):
+    p = tmp_path / "nan.npz"
+    np.savez(p, elevation=np.full((10, 10), np.nan), cell_m=10.0)
+    with pytest.raises(DemError, match="nodata"):
+        load_dem(str(p))
+
+
+def test_mostly_nodata_window_refused_small_holes_filled(tmp_path):
+    holes = [(r, c) for r in range(0, 30) for c in range(0, 50)]  # 75 % of the 40 × 50 grid
+    with pytest.raises(DemError, match="75 % of the window is nodata"):
+        load_dem(str(projected_plane_tif(tmp_path, nodata_cells=holes)))
+    few = [(10, 10), (10, 11), (11, 10), (30, 40)]
+    ter = load_dem(str(projected_plane_tif(tmp_path, nodata_cells=few)))
+    assert ter.filled_cells == 4
+    # filled by interpolation: close to the plane, never −9999
+    np.testing.assert_allclose(
+        ter.heights_m, load_dem(str(projected_plane_tif(tmp_path))).heights_m, atol=2.0
+    )
+
+
+def test_window_outside_the_dem(tmp_path):
+    path = str(projected_plane_tif(tmp_path))
+    w, d = dem_extent_m(path)
+    with pytest.raises(DemError, match="outside the DEM"):
+        load_dem(path, window_m=(0.0, 0.0, w + 500.0, d))
+    with pytest.raises(DemError, match="empty"):
+        load_dem(path, window_m=(100.0, 100.0, 50.0, 200.0))
+
+
+def test_unknown_builtin_and_suffix(tmp_path):
+    with pytest.raises(DemError, match="builtin:jacksboro"):
+        load_dem("builtin:everest")
+    p = tmp_path / "dem.xyz"
+    p.write_text("1 2 3\n")
+    with pytest.raises(DemError, match="unknown DEM format"):
+        load_dem(str(p))
+
+
+def test_npz_without_elevation(tmp_path):
+    p = tmp_path / "bad.npz"
+    np.savez(p, heights=np.zeros((4, 4)))
+    with pytest.raises(DemError, match="'elevation'"):
+        load_dem(str(p))
+    q = tmp_path / "corrupt.npz"
+    q.write_bytes(b"PK\x03\x04 broken")
+    with pytest.raises(DemError, match="npz"):
+        load_dem(str(q))
+    assert Path(q).exists()
