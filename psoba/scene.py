@@ -104,86 +104,73 @@ class Scene:
     path: str = ""
 
     def __post_init__(self) -> None:
-        # Obstacles as arrays, once, for the vectorised queries.
-        b = self.buildings
-        arr = {
-            "b_lo": np.array(
-                [[c[0] - s[0] / 2, c[1] - s[1] / 2] for c, s in ((x.center_m, x.size_m) for x in b)]
-            ).reshape(-1, 2),
-            "b_hi": np.array(
-                [[c[0] + s[0] / 2, c[1] + s[1] / 2] for c, s in ((x.center_m, x.size_m) for x in b)]
-            ).reshape(-1, 2),
-            "b_roof": np.array([x.roof_m for x in b], dtype=float),
-            "n_c": np.array([z.center_m for z in self.no_fly], dtype=float).reshape(-1, 2),
-            "n_r": np.array([z.radius_m for z in self.no_fly], dtype=float),
-            "n_base": np.array([z.base_m for z in self.no_fly], dtype=float),
-            "n_top": np.array([z.top_m for z in self.no_fly], dtype=float),
-            "n_cone": np.array([z.shape == "cone" for z in self.no_fly], dtype=bool),
-            "t_c": np.array([t.center_m for t in self.threats], dtype=float).reshape(-1, 3),
-            "t_r": np.array([t.radius_m for t in self.threats], dtype=float),
-            "t_f": np.array([t.factor for t in self.threats], dtype=float),
-        }
-        for v in arr.values():
-            v.setflags(write=False)
-        object.__setattr__(self, "_arr", arr)
+        radii = np.array([t.radius_m for t in self.threats], dtype=float)
+        factors = np.array([t.factor for t in self.threats], dtype=float)
+        radii.setflags(write=False)
+        factors.setflags(write=False)
+        object.__setattr__(self, "_threat_radii", radii)
+        object.__setattr__(self, "_threat_factors", factors)
 
     # -------------------------------------------------------------- geometry
     def building_depth(self, xyz: np.ndarray) -> np.ndarray:
         """(...) metres inside the deepest building (distance to leave it by a wall or the roof)."""
         p = np.asarray(xyz, dtype=np.float64)
-        a = self._arr  # type: ignore[attr-defined]
-        if not len(a["b_roof"]):
-            return np.zeros(p.shape[:-1])
-        x = p[..., None, 0]
-        y = p[..., None, 1]
-        z = p[..., None, 2]
-        d = np.minimum.reduce(
-            [
-                x - a["b_lo"][:, 0],
-                a["b_hi"][:, 0] - x,
-                y - a["b_lo"][:, 1],
-                a["b_hi"][:, 1] - y,
-                a["b_roof"] - z,
-            ]
-        )
-        return np.maximum(d, 0.0).max(axis=-1)
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        out = np.zeros(p.shape[:-1])
+        # One obstacle at a time: scenes have few, and this keeps temporaries at the points' size.
+        for b in self.buildings:
+            (cx, cy), (w, d, _) = b.center_m, b.size_m
+            depth = np.minimum(0.5 * w - np.abs(x - cx), 0.5 * d - np.abs(y - cy))
+            np.minimum(depth, b.roof_m - z, out=depth)
+            np.maximum(out, depth, out=out)
+        return out
 
     def no_fly_depth(self, xyz: np.ndarray) -> np.ndarray:
         """(...) metres inside the deepest no-fly zone (horizontally, or below its top)."""
         p = np.asarray(xyz, dtype=np.float64)
-        a = self._arr  # type: ignore[attr-defined]
-        if not len(a["n_r"]):
-            return np.zeros(p.shape[:-1])
-        dh = np.hypot(p[..., None, 0] - a["n_c"][:, 0], p[..., None, 1] - a["n_c"][:, 1])
-        z = p[..., None, 2]
-        height = a["n_top"] - a["n_base"]
-        with np.errstate(invalid="ignore"):
-            frac = np.where(np.isfinite(height), (z - a["n_base"]) / height, 0.0)
-        r = np.where(a["n_cone"], a["n_r"] * (1.0 - np.clip(frac, 0.0, 1.0)), a["n_r"])
-        d = np.minimum(r - dh, np.where(np.isfinite(a["n_top"]), a["n_top"] - z, np.inf))
-        return np.maximum(d, 0.0).max(axis=-1)
+        x, y, z = p[..., 0], p[..., 1], p[..., 2]
+        out = np.zeros(p.shape[:-1])
+        for zone in self.no_fly:
+            cx, cy = zone.center_m
+            dh = np.hypot(x - cx, y - cy)
+            if zone.shape == "cone":
+                frac = np.clip((z - zone.base_m) / (zone.top_m - zone.base_m), 0.0, 1.0)
+                depth = zone.radius_m * (1.0 - frac) - dh
+            else:
+                depth = zone.radius_m - dh
+            if math.isfinite(zone.top_m):
+                np.minimum(depth, zone.top_m - z, out=depth)
+            np.maximum(out, depth, out=out)
+        return out
 
     def threat_distance(self, xyz: np.ndarray) -> np.ndarray:
         """(..., K) distance in metres from each point to each of the K threat sources."""
         p = np.asarray(xyz, dtype=np.float64)
-        c = self._arr["t_c"]  # type: ignore[attr-defined]
-        return np.linalg.norm(p[..., None, :] - c, axis=-1)
+        out = np.empty((*p.shape[:-1], len(self.threats)))
+        for k, t in enumerate(self.threats):
+            cx, cy, cz = t.center_m
+            out[..., k] = np.sqrt(
+                (p[..., 0] - cx) ** 2 + (p[..., 1] - cy) ** 2 + (p[..., 2] - cz) ** 2
+            )
+        return out
 
-    def threat_depth(self, xyz: np.ndarray) -> np.ndarray:
-        """(...) metres inside the deepest threat radius."""
+    def threat_depth(self, xyz: np.ndarray, distance: np.ndarray | None = None) -> np.ndarray:
+        """(...) metres inside the deepest threat radius (``distance``: a precomputed threat_distance)."""
         p = np.asarray(xyz, dtype=np.float64)
-        a = self._arr  # type: ignore[attr-defined]
-        if not len(a["t_r"]):
+        if not self.threats:
             return np.zeros(p.shape[:-1])
-        return np.maximum(a["t_r"] - self.threat_distance(p), 0.0).max(axis=-1)
+        dist = self.threat_distance(p) if distance is None else distance
+        return np.maximum(self.threat_radii - dist, 0.0).max(axis=-1)
 
     @property
     def threat_factors(self) -> np.ndarray:
-        return self._arr["t_f"]  # type: ignore[attr-defined]
+        """(K,) threat factors T_k."""
+        return self._threat_factors  # type: ignore[attr-defined]
 
     @property
     def threat_radii(self) -> np.ndarray:
-        return self._arr["t_r"]  # type: ignore[attr-defined]
+        """(K,) threat radii R_k, metres."""
+        return self._threat_radii  # type: ignore[attr-defined]
 
 
 # ------------------------------------------------------------------ loading

@@ -1,0 +1,354 @@
+"""The planning cost J = w1·J_fuel + w2·J_alt + w3·J_col + w4·J_man (``../shared/MODEL.md``).
+
+Every term is dimensionless, so one set of weights serves the paper's 100 m box and a real DEM's
+kilometres alike. With L0 = |SE| the straight start–goal distance and ℓ = L0/100 a length scale,
+on samples p_j (j = 1..S) of the evaluated geometry (the smoothed curve, or the node polyline
+sampled densely along every segment) with clearance h_j = z_j − H(x_j, y_j):
+
+Fuel (paper Eq. 2: range plus climb energy)
+    J_fuel = Σ_i (c_l·l_i + c_h·max(0, z_{i+1} − z_i)) / L0        (c_l = 1, c_h = 1; 1 for a level straight line)
+
+Altitude threat (paper Eq. 3)
+    J_alt = mean_j h_j/h_max                                          (prefer low flight)
+          + M·P(h_j < d_req,j) + M·P(h_j > h_max)
+    where P(·) of a violation = fraction of samples violating + mean violation depth / ℓ,
+    d_req,j = min(d_min, agl_S + |p_j − S|_h, agl_E + |p_j − E|_h) lets the path leave the ground
+    at a start on the ground (the paper's S = (0, 0, 0)), and h_max is the ceiling above ground.
+
+Collision threat (paper Eq. 4)
+    J_col = Σ_k T_k · mean_j ρ_k / max(d_jk, ρ_k)                    (ρ_k = max(R_k, ℓ): T_k/d, scaled)
+          + M·(P(in a building) + P(in a no-fly zone) + P(within a threat radius R_k))
+
+Manoeuvrability (paper Eqs. 5–7 on a polyline of n + 2 points: the nodes, or — when the cost is
+evaluated on the smoothed curve — the curve at the nodes' Greville abscissae, the points of the
+flown curve that correspond to the nodes, so that the turns judged are the turns flown)
+    J_man = λ·[Σ_i max(0, φ_i − φ_max)/φ_max + Σ_i max(0, θ_i − θ_max)/θ_max + Σ_i max(0, l_min − l_i)/l_min]
+    φ_i = atan2(|a_{i−1} × a_i|, a_{i−1}·a_i) on the horizontal projection, θ_i = atan(|Δz_i| / |horizontal segment|).
+
+M = 1000 and λ = 1. Penalties are graded and finite (proportional to how much and how deep), never
+inf or NaN, so an optimiser can climb out of infeasibility. A path is ``feasible`` when no sample
+is below the required clearance or above the ceiling, inside a building, a no-fly zone or a
+threat radius; manoeuvre limits are reported apart (``manoeuvre_ok``), as soft constraints.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .bspline import SplineBasis
+from .errors import InputError
+from .scene import Scene
+
+TERMS = ("fuel", "altitude", "collision", "manoeuvre")
+_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class CostWeights:
+    """w1..w4 of the cost. The paper gives 0.2, 0.2, 0.3; w4 = 0.3 is ours (they sum to 1)."""
+
+    fuel: float = 0.2
+    altitude: float = 0.2
+    collision: float = 0.3
+    manoeuvre: float = 0.3
+
+    def __post_init__(self) -> None:
+        vals = [self.fuel, self.altitude, self.collision, self.manoeuvre]
+        for name, v in zip(TERMS, vals, strict=True):
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not math.isfinite(v)
+                or v < 0
+            ):
+                raise InputError(
+                    f"weight {name} = {v!r} must be a finite number ≥ 0; give weights ≥ 0"
+                )
+        if sum(vals) <= 0:
+            raise InputError("the cost weights are all zero; give at least one weight > 0")
+
+    def as_array(self) -> np.ndarray:
+        return np.array([self.fuel, self.altitude, self.collision, self.manoeuvre])
+
+
+@dataclass(frozen=True)
+class CostParams:
+    """Constants of the cost and the vehicle's manoeuvre limits.
+
+    Attributes:
+        max_turn_deg: φ_max, the largest turn between consecutive segments (Eq. 5).
+        max_pitch_deg: θ_max, the steepest climb or descent of a segment (Eq. 6).
+        min_segment_m: l_min, the minimum inertia distance (Eq. 7).
+        climb_factor: c_h, the energy of one metre of climb in metres of range.
+        penalty: M, the constant of the hard-constraint penalties.
+        manoeuvre_penalty: λ.
+    """
+
+    max_turn_deg: float = 60.0
+    max_pitch_deg: float = 30.0
+    min_segment_m: float = 1.0
+    climb_factor: float = 1.0
+    penalty: float = 1000.0
+    manoeuvre_penalty: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "max_turn_deg",
+            "max_pitch_deg",
+            "min_segment_m",
+            "penalty",
+            "manoeuvre_penalty",
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise InputError(f"{name} = {v!r} must be a positive number")
+        if not (0 < self.max_turn_deg <= 180 and 0 < self.max_pitch_deg < 90):
+            raise InputError("max_turn_deg must be in (0, 180] and max_pitch_deg in (0, 90)")
+        if not (math.isfinite(self.climb_factor) and self.climb_factor >= 0):
+            raise InputError(f"climb_factor = {self.climb_factor!r} must be ≥ 0")
+
+
+def turn_angles(paths: np.ndarray) -> np.ndarray:
+    """Turn angle φ (radians) at each interior node of the horizontal projection: (..., N) → (..., N−2)."""
+    a = np.diff(np.asarray(paths)[..., :2], axis=-2)
+    a0, a1 = a[..., :-1, :], a[..., 1:, :]
+    cross = a0[..., 0] * a1[..., 1] - a0[..., 1] * a1[..., 0]
+    dot = np.sum(a0 * a1, axis=-1)
+    return np.arctan2(np.abs(cross), dot)
+
+
+def pitch_angles(paths: np.ndarray) -> np.ndarray:
+    """Pitch θ (radians) of each segment: atan(|Δz| / horizontal length): (..., N) → (..., N−1)."""
+    d = np.diff(np.asarray(paths), axis=-2)
+    return np.arctan2(np.abs(d[..., 2]), np.hypot(d[..., 0], d[..., 1]))
+
+
+def segment_lengths(paths: np.ndarray) -> np.ndarray:
+    """3-D length of each segment: (..., N) → (..., N−1)."""
+    return np.linalg.norm(np.diff(np.asarray(paths), axis=-2), axis=-1)
+
+
+@dataclass(frozen=True)
+class Violation:
+    """Where a path breaks a hard constraint: the worst sample of one kind."""
+
+    constraint: str
+    fraction: float  # of the samples
+    worst_m: float  # deepest violation, metres
+    where_m: tuple[float, float, float]
+
+    def __str__(self) -> str:
+        x, y, z = self.where_m
+        return (
+            f"{self.constraint}: {100 * self.fraction:.1f} % of the path, worst {self.worst_m:.2f} m "
+            f"at ({x:.1f}, {y:.1f}, {z:.1f})"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class CostModel:
+    """The cost of node paths in one scene, vectorised over a population.
+
+    Args:
+        scene: the scene.
+        n_nodes: number of free nodes n (paths have n + 2 points).
+        weights, params: see :class:`CostWeights`, :class:`CostParams`.
+        smooth: evaluate the spatial terms on the smoothed B-spline (default; what is flown) or
+            on the node polyline sampled densely along every segment.
+        degree: B-spline degree.
+        samples: number of samples of the evaluated geometry; by default enough for a spacing no
+            wider than half the smallest obstacle, half a terrain cell, and 1 % of |SE|.
+    """
+
+    scene: Scene
+    n_nodes: int = 50
+    weights: CostWeights = field(default_factory=CostWeights)
+    params: CostParams = field(default_factory=CostParams)
+    smooth: bool = True
+    degree: int = 3
+    samples: int | None = None
+    basis: SplineBasis = field(init=False, repr=False)
+    _t: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.weights, CostWeights) or not isinstance(self.params, CostParams):
+            raise InputError("weights and params must be CostWeights and CostParams")
+        if (
+            isinstance(self.degree, bool)
+            or not isinstance(self.degree, int)
+            or not 1 <= self.degree <= 5
+        ):
+            raise InputError(f"B-spline degree {self.degree!r} must be a whole number from 1 to 5")
+        s = np.asarray(self.scene.mission.start_m)
+        g = np.asarray(self.scene.mission.goal_m)
+        L0 = float(np.linalg.norm(g - s))
+        object.__setattr__(self, "L0", L0)
+        object.__setattr__(self, "ell", L0 / 100.0)
+        n_samples = self.samples
+        if n_samples is None:
+            sizes = [min(b.size_m[:2]) for b in self.scene.buildings]
+            sizes += [2 * z.radius_m for z in self.scene.no_fly] + [
+                2 * t.radius_m for t in self.scene.threats if t.radius_m > 0
+            ]
+            t = self.scene.terrain
+            spacing = min([0.5 * min(sizes)] if sizes else [np.inf])
+            spacing = min(spacing, 0.5 * min(t.dx_m, t.dy_m), L0 / 100.0)
+            # the path is longer than the straight line; 1.5 |SE| is a generous estimate
+            n_samples = int(np.clip(math.ceil(1.5 * L0 / spacing), 100, 2000))
+        object.__setattr__(self, "samples", n_samples)
+        n_ctrl = self.n_nodes + 2
+        object.__setattr__(self, "basis", SplineBasis.build(n_ctrl, self.degree, n_samples))
+        per_seg = max(2, math.ceil(n_samples / (n_ctrl - 1)))
+        tt = np.linspace(0.0, 1.0, per_seg, endpoint=False)
+        object.__setattr__(self, "_t", tt)
+        Bn = SplineBasis.at(n_ctrl, self.degree, SplineBasis.greville(n_ctrl, self.degree))
+        Bn.setflags(write=False)
+        object.__setattr__(self, "_B_nodes", Bn)
+        ceiling = self.scene.airspace.ceiling_agl_m
+        tmin, tmax = self.scene.terrain.elevation_range_m
+        h_ref = ceiling if math.isfinite(ceiling) else max(tmax - tmin, L0)
+        object.__setattr__(self, "h_ref", float(h_ref))
+
+    # ------------------------------------------------------------ geometry
+    def geometry(self, paths: np.ndarray) -> np.ndarray:
+        """The samples the spatial terms are evaluated on: (pop, n+2, 3) → (pop, S, 3)."""
+        if self.smooth:
+            return self.basis.curve(paths)
+        a = paths[..., :-1, None, :]
+        b = paths[..., 1:, None, :]
+        t = self._t[:, None]
+        dense = (a + (b - a) * t).reshape(*paths.shape[:-2], -1, 3)
+        return np.concatenate([dense, paths[..., -1:, :]], axis=-2)
+
+    def manoeuvre_points(self, paths: np.ndarray) -> np.ndarray:
+        """The (pop, n+2, 3) polyline Eqs. 5–7 are evaluated on (see the module docstring)."""
+        if not self.smooth:
+            return paths
+        return np.einsum("sc,...cd->...sd", self._B_nodes, paths, optimize=True)
+
+    def _required_clearance(self, pts: np.ndarray) -> np.ndarray:
+        m = self.scene.mission
+        s, g = np.asarray(m.start_m), np.asarray(m.goal_m)
+        # Only samples near an end can need less than d_min; the rest need d_min exactly.
+        ds = np.hypot(pts[..., 0] - s[0], pts[..., 1] - s[1]) + m.start_agl_m
+        dg = np.hypot(pts[..., 0] - g[0], pts[..., 1] - g[1]) + m.goal_agl_m
+        np.minimum(ds, dg, out=ds)
+        return np.minimum(ds, self.scene.airspace.min_clearance_m, out=ds)
+
+    def _penalty(self, depth: np.ndarray) -> np.ndarray:
+        """P = fraction violating + mean depth / ℓ, over the sample axis."""
+        viol = depth > _TOL
+        return viol.mean(axis=-1) + depth.mean(axis=-1) / self.ell
+
+    def spatial(self, pts: np.ndarray) -> dict[str, np.ndarray]:
+        """Per-sample depths of every hard constraint and the clearance: arrays (pop, S)."""
+        sc = self.scene
+        h = sc.terrain.clearance(pts)
+        dist = sc.threat_distance(pts)
+        return {
+            "threat_distance": dist,
+            "clearance": h,
+            "low": np.maximum(self._required_clearance(pts) - h, 0.0),
+            "high": np.maximum(h - sc.airspace.ceiling_agl_m, 0.0),
+            "building": sc.building_depth(pts),
+            "no_fly": sc.no_fly_depth(pts),
+            "threat": sc.threat_depth(pts, dist),
+        }
+
+    # ------------------------------------------------------------ the terms
+    def terms(self, paths: np.ndarray) -> dict[str, np.ndarray]:
+        """Each named term (pop,) for node paths (pop, n+2, 3), plus ``total`` and ``feasible``."""
+        paths = np.asarray(paths, dtype=np.float64)
+        single = paths.ndim == 2
+        paths = np.atleast_3d(paths) if not single else paths[None]
+        pr = self.params
+        M = pr.penalty
+        pts = self.geometry(paths)
+        sp = self.spatial(pts)
+        d = np.diff(pts, axis=-2)
+        seg = np.linalg.norm(d, axis=-1)
+        fuel = (seg.sum(-1) + pr.climb_factor * np.maximum(d[..., 2], 0.0).sum(-1)) / self.L0
+        h = sp["clearance"]
+        altitude = np.mean(np.clip(h, 0.0, None) / self.h_ref, axis=-1) + M * (
+            self._penalty(sp["low"]) + self._penalty(sp["high"])
+        )
+        collision = M * (
+            self._penalty(sp["building"])
+            + self._penalty(sp["no_fly"])
+            + self._penalty(sp["threat"])
+        )
+        if len(sc_f := self.scene.threat_factors):
+            rho = np.maximum(self.scene.threat_radii, self.ell)
+            dist = sp["threat_distance"]  # (pop, S, K)
+            collision = collision + np.sum(
+                sc_f * np.mean(rho / np.maximum(dist, rho), axis=-2), axis=-1
+            )
+        mp = self.manoeuvre_points(paths)
+        phi = turn_angles(mp)
+        theta = pitch_angles(mp)
+        lengths = segment_lengths(mp)
+        phi_max = math.radians(pr.max_turn_deg)
+        theta_max = math.radians(pr.max_pitch_deg)
+        man = pr.manoeuvre_penalty * (
+            np.maximum(phi - phi_max, 0.0).sum(-1) / phi_max
+            + np.maximum(theta - theta_max, 0.0).sum(-1) / theta_max
+            + np.maximum(pr.min_segment_m - lengths, 0.0).sum(-1) / pr.min_segment_m
+        )
+        out = {"fuel": fuel, "altitude": altitude, "collision": collision, "manoeuvre": man}
+        w = self.weights
+        out["total"] = (
+            w.fuel * fuel + w.altitude * altitude + w.collision * collision + w.manoeuvre * man
+        )
+        hard = np.stack(
+            [sp[k].max(axis=-1) for k in ("low", "high", "building", "no_fly", "threat")]
+        )
+        out["feasible"] = np.all(hard <= _TOL, axis=0)
+        out["manoeuvre_ok"] = man <= 0.0
+        if single:
+            out = {k: v[0] for k, v in out.items()}
+        return out
+
+    def __call__(self, paths: np.ndarray) -> np.ndarray:
+        """The total cost (pop,) of node paths (pop, n+2, 3)."""
+        return self.terms(paths)["total"]
+
+    # ------------------------------------------------------------ reporting
+    def violations(self, path: np.ndarray) -> list[Violation]:
+        """Every hard constraint one node path (n+2, 3) breaks, with its worst place."""
+        pts = self.geometry(np.asarray(path, dtype=float)[None])[0]
+        sp = self.spatial(pts)
+        names = {
+            "low": "below the minimum clearance (terrain)",
+            "high": "above the ceiling",
+            "building": "inside a building",
+            "no_fly": "inside a no-fly zone",
+            "threat": "inside a threat radius",
+        }
+        out = []
+        for key, label in names.items():
+            depth = sp[key]
+            if np.any(depth > _TOL):
+                j = int(np.argmax(depth))
+                out.append(
+                    Violation(
+                        label,
+                        float(np.mean(depth > _TOL)),
+                        float(depth[j]),
+                        tuple(float(v) for v in pts[j]),
+                    )
+                )
+        return out
+
+
+def cost_terms(
+    paths: np.ndarray, scene: Scene, weights: CostWeights | None = None, **kwargs
+) -> dict[str, np.ndarray]:
+    """Each named term and the weighted total for node paths (pop, n+2, 3) in ``scene``."""
+    paths = np.asarray(paths)
+    model = CostModel(
+        scene, n_nodes=paths.shape[-2] - 2, weights=weights or CostWeights(), **kwargs
+    )
+    return model.terms(paths)

@@ -1,0 +1,208 @@
+"""Encoding of paths on perpendicular planes (paper §2.1, ``../shared/MODEL.md``).
+
+The horizontal projection of the segment from start S to goal E is divided into n+1 equal parts;
+through each of the n division points stands a vertical plane perpendicular to it. Node k lies on
+plane k: its along-track position is fixed, its lateral offset y'_k and its altitude z_k are the
+decision variables. A point of the unit cube [0, 1]^(2n) decodes to the path [S, P_1 … P_n, E]:
+
+    P_k = S_h + a_k·û + y'_k·v̂ + z_k·ẑ,   a_k = k·|SE_h|/(n+1),
+    y'_k = lo_k + x_{2k}·(hi_k − lo_k),    z_k = z_lo + x_{2k+1}·(z_hi − z_lo),
+
+with û the unit horizontal vector from S to E, v̂ = ẑ × û (to the left), [lo_k, hi_k] the lateral
+offsets on plane k that stay over the terrain, and [z_lo, z_hi] the scene's altitude box: from
+the lowest terrain to the highest terrain plus the ceiling (or plus the start–goal distance when
+the scene has no ceiling). z_k is absolute altitude (the paper divides space into horizontal layers).
+The lateral range is a corridor of ±``corridor``·|SE_h| about SE (default ±0.5·|SE_h|: for the
+paper's box the whole box), clipped to the terrain.
+
+Initial populations (:func:`random_paths`) are random smooth paths: at a few anchor planes a
+lateral offset uniform over the corridor and a height uniform between the minimum clearance and
+the ceiling above the terrain there, joined by monotone cubic interpolation, starting and ending
+at S and E. Random points of the cube itself are zigzags 8–13 times longer than SE, from which
+no optimiser of the paper's budget (100 × 50) recovers a smooth path; every algorithm is given
+the same initial population for the same seed.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .scene import Scene
+
+
+@dataclass(frozen=True, eq=False)
+class Encoding:
+    """Decode unit-cube points to waypoint paths for one scene.
+
+    Attributes:
+        n_nodes: n, the number of free nodes (the path has n + 2 points).
+        corridor: half-width of the lateral search range as a fraction of |SE_h| (the planes'
+            length: the paper's Figure 1 draws them finite), clipped to the terrain.
+        dim: 2n, the search-space dimension.
+    """
+
+    scene: Scene
+    n_nodes: int = 50
+    corridor: float = 0.5
+    start: np.ndarray = field(init=False, repr=False)
+    goal: np.ndarray = field(init=False, repr=False)
+    base: np.ndarray = field(init=False, repr=False)  # (n, 2) points on SE_h
+    lateral: np.ndarray = field(init=False, repr=False)  # (2,) unit v̂
+    lat_lo: np.ndarray = field(init=False, repr=False)
+    lat_hi: np.ndarray = field(init=False, repr=False)
+    z_lo: float = field(init=False)
+    z_hi: float = field(init=False)
+
+    def __post_init__(self) -> None:
+        n = self.n_nodes
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 2:
+            raise InputError(
+                f"number of nodes n = {n!r} must be a whole number ≥ 2; give n ≥ 2 (the paper uses 50)"
+            )
+        s = np.asarray(self.scene.mission.start_m, dtype=float)
+        g = np.asarray(self.scene.mission.goal_m, dtype=float)
+        d = g[:2] - s[:2]
+        L = float(np.hypot(*d))
+        if L < 1e-6:
+            raise InputError(
+                "start and goal are at the same horizontal position; move the goal away from the start"
+            )
+        u = d / L
+        v = np.array([-u[1], u[0]])
+        a = np.arange(1, n + 1) * L / (n + 1)
+        base = s[:2] + a[:, None] * u
+        xmin, ymin, xmax, ymax = self.scene.terrain.bounds
+        lo = np.full(n, -np.inf)
+        hi = np.full(n, np.inf)
+        # Clip the line base + t·v to the terrain rectangle, slab by slab.
+        for axis, (bmin, bmax) in enumerate(((xmin, xmax), (ymin, ymax))):
+            if abs(v[axis]) < 1e-12:
+                continue
+            t1 = (bmin - base[:, axis]) / v[axis]
+            t2 = (bmax - base[:, axis]) / v[axis]
+            lo = np.maximum(lo, np.minimum(t1, t2))
+            hi = np.minimum(hi, np.maximum(t1, t2))
+        if not (
+            isinstance(self.corridor, int | float)
+            and math.isfinite(self.corridor)
+            and self.corridor > 0
+        ):
+            raise InputError(
+                f"corridor = {self.corridor!r} must be a positive fraction of the start–goal distance"
+            )
+        half = self.corridor * L
+        lo = np.minimum(np.maximum(lo, -half), 0.0)
+        hi = np.maximum(np.minimum(hi, half), 0.0)
+        tmin, tmax = self.scene.terrain.elevation_range_m
+        ceiling = self.scene.airspace.ceiling_agl_m
+        top = tmax + (ceiling if math.isfinite(ceiling) else max(L, 10.0))
+        z_lo = min(tmin, s[2], g[2])
+        z_hi = max(top, s[2], g[2])
+        for name, val in (
+            ("start", s),
+            ("goal", g),
+            ("base", base),
+            ("lateral", v),
+            ("lat_lo", lo),
+            ("lat_hi", hi),
+        ):
+            if isinstance(val, np.ndarray):
+                val = val.copy()
+                val.setflags(write=False)
+            object.__setattr__(self, name, val)
+        object.__setattr__(self, "z_lo", float(z_lo))
+        object.__setattr__(self, "z_hi", float(z_hi))
+
+    @property
+    def dim(self) -> int:
+        return 2 * self.n_nodes
+
+    @property
+    def plane_spacing_m(self) -> float:
+        return float(np.hypot(*(self.goal[:2] - self.start[:2]))) / (self.n_nodes + 1)
+
+    def decode(self, x: np.ndarray) -> np.ndarray:
+        """Unit-cube points (pop, 2n) → waypoint paths (pop, n+2, 3); a (2n,) point → (n+2, 3)."""
+        x = np.asarray(x, dtype=float)
+        single = x.ndim == 1
+        x = np.atleast_2d(x)
+        if x.shape[-1] != self.dim:
+            raise InputError(
+                f"a path of {self.n_nodes} nodes has {self.dim} coordinates, got {x.shape[-1]}"
+            )
+        x = np.clip(x, 0.0, 1.0)
+        off = self.lat_lo + x[:, 0::2] * (self.lat_hi - self.lat_lo)  # (pop, n)
+        z = self.z_lo + x[:, 1::2] * (self.z_hi - self.z_lo)
+        xy = self.base[None] + off[..., None] * self.lateral  # (pop, n, 2)
+        inner = np.concatenate([xy, z[..., None]], axis=-1)
+        pop = x.shape[0]
+        paths = np.concatenate(
+            [
+                np.broadcast_to(self.start, (pop, 1, 3)),
+                inner,
+                np.broadcast_to(self.goal, (pop, 1, 3)),
+            ],
+            axis=1,
+        )
+        return paths[0] if single else paths
+
+    def encode(self, paths: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`decode` for paths whose nodes lie on the planes."""
+        p = np.atleast_3d(np.asarray(paths, dtype=float))
+        inner = p[:, 1:-1]
+        off = np.einsum("pnc,c->pn", inner[..., :2] - self.base, self.lateral)
+        width = np.where(self.lat_hi > self.lat_lo, self.lat_hi - self.lat_lo, 1.0)
+        x = np.empty((p.shape[0], self.dim))
+        x[:, 0::2] = (off - self.lat_lo) / width
+        x[:, 1::2] = (inner[..., 2] - self.z_lo) / (self.z_hi - self.z_lo)
+        return np.clip(x, 0.0, 1.0)
+
+    def straight(self) -> np.ndarray:
+        """The straight start→goal path on the planes (lateral offset 0, altitude interpolated)."""
+        n = self.n_nodes
+        t = np.arange(1, n + 1) / (n + 1)
+        inner = np.column_stack([self.base, self.start[2] + t * (self.goal[2] - self.start[2])])
+        return np.vstack([self.start, inner, self.goal])
+
+
+def random_paths(enc: Encoding, rng: np.random.Generator, pop: int, anchors: int = 4) -> np.ndarray:
+    """Random smooth paths as unit-cube points (pop, 2n); see the module docstring."""
+    from scipy.interpolate import PchipInterpolator
+
+    n = enc.n_nodes
+    sc = enc.scene
+    air = sc.airspace
+    k = max(1, min(anchors, n))
+    # anchor planes, S and E at the ends (positions along the track in units of plane index)
+    pos = np.concatenate([[0.0], np.linspace(1, n, k + 2)[1:-1], [n + 1.0]])
+    nodes = np.arange(1, n + 1, dtype=float)
+    # lateral: 0 at S and E, uniform over the corridor at the anchors (in metres)
+    a_idx = np.clip(np.round(pos[1:-1]).astype(int) - 1, 0, n - 1)
+    lat = np.zeros((pop, k + 2))
+    lat[:, 1:-1] = enc.lat_lo[a_idx] + rng.random((pop, k)) * (
+        enc.lat_hi[a_idx] - enc.lat_lo[a_idx]
+    )
+    off = PchipInterpolator(pos, lat, axis=1)(nodes)  # (pop, n)
+    xy = enc.base[None] + off[..., None] * enc.lateral
+    ground = sc.terrain.height(xy)
+    ceiling = (
+        air.ceiling_agl_m
+        if math.isfinite(air.ceiling_agl_m)
+        else enc.z_hi - sc.terrain.elevation_range_m[1]
+    )
+    lo_agl = min(air.min_clearance_m, ceiling)
+    agl = np.empty((pop, k + 2))
+    agl[:, 0] = sc.mission.start_agl_m
+    agl[:, -1] = sc.mission.goal_agl_m
+    agl[:, 1:-1] = lo_agl + rng.random((pop, k)) * (ceiling - lo_agl)
+    z = ground + PchipInterpolator(pos, agl, axis=1)(nodes)
+    paths = np.concatenate([xy, z[..., None]], axis=-1)
+    full = np.concatenate(
+        [np.broadcast_to(enc.start, (pop, 1, 3)), paths, np.broadcast_to(enc.goal, (pop, 1, 3))],
+        axis=1,
+    )
+    return enc.encode(full)
