@@ -55,7 +55,13 @@ def _finite(v) -> bool:
 
 @dataclass(frozen=True)
 class BAParams:
-    """Bat algorithm. Paper Table 2: population 100, r0 = 0.3, A0 = 0.97; α = γ = 0.9."""
+    """Bat algorithm. Paper Table 2: population 100, r0 = 0.3, A0 = 0.97; α = γ = 0.9.
+
+    ``walk_scale``: Yang's local walk x* + ε·A (ε ∈ [−1, 1]) is a step in the problem's units
+    around the best; over the unit cube it is scaled to ``walk_scale`` of the range (default 1 %:
+    1.4 m across the paper's box), since unscaled it would land anywhere in the cube and not be
+    local at all. Yang's own demo code steps 0.001·N(0, 1), NiaPy 0.1·N(0, 1)·A.
+    """
 
     pop: int = 100
     f_min: float = 0.0
@@ -64,8 +70,13 @@ class BAParams:
     pulse0: float = 0.3
     alpha: float = 0.9
     gamma: float = 0.9
+    walk_scale: float = 0.01
 
     def __post_init__(self) -> None:
+        _check(
+            _finite(self.walk_scale) and 0 < self.walk_scale <= 1,
+            f"walk_scale = {self.walk_scale!r} must be in (0, 1]",
+        )
         _check(
             isinstance(self.pop, int) and not isinstance(self.pop, bool) and self.pop >= 4,
             f"population {self.pop!r} is too small; give a population of at least 4 (the paper uses 100)",
@@ -182,7 +193,7 @@ class SwarmState:
 
 
 def _bat_init(rng, x, f, p: BAParams, pso: bool = False) -> BatState:
-    pop, dim = x.shape
+    pop = x.shape[0]
     i = int(np.argmin(f))
     return BatState(
         x=x.copy(),
@@ -208,10 +219,10 @@ def _bat_global_move(rng, s: BatState, p: BAParams) -> tuple[np.ndarray, np.ndar
     return x_new, v
 
 
-def _local_walk(rng, s: BatState, n: int) -> np.ndarray:
-    """Eq. 16: x_new = x* + ε·mean(A), ε ~ U(−1, 1)^D."""
+def _local_walk(rng, s: BatState, n: int, p: BAParams) -> np.ndarray:
+    """Eq. 16: x_new = x* + ε·mean(A), ε ~ U(−1, 1)^D (scaled by walk_scale to the cube)."""
     eps = rng.uniform(-1.0, 1.0, (n, s.x.shape[1]))
-    return np.clip(s.best_x + eps * float(np.mean(s.A)), 0.0, 1.0)
+    return np.clip(s.best_x + p.walk_scale * eps * float(np.mean(s.A)), 0.0, 1.0)
 
 
 def _bat_accept(rng, s: BatState, cand, fc, p: BAParams, greedy=None) -> BatState:
@@ -247,7 +258,7 @@ class BA:
         cand, v = _bat_global_move(rng, s, p)
         local = rng.random(s.x.shape[0]) > s.r  # if rand > r_i: local walk around the best
         if local.any():
-            cand[local] = _local_walk(rng, s, int(local.sum()))
+            cand[local] = _local_walk(rng, s, int(local.sum()), p)
         return cand, replace(s, v=v)
 
     @staticmethod
@@ -364,7 +375,7 @@ class PSOBA:
         u = s.u
         moved = np.empty((0, dim))
         if idx.size:
-            cand[idx] = _local_walk(rng, s, idx.size)  # ① Eq. 16
+            cand[idx] = _local_walk(rng, s, idx.size, p)  # ① Eq. 16
             xi = px[idx]
             r1 = rng.random((idx.size, dim))
             r2 = rng.random((idx.size, dim))

@@ -1,0 +1,93 @@
+"""plan(): feasible when it can be, honest when it cannot, reproducible always."""
+
+import numpy as np
+import pytest
+
+from psoba.bspline import arc_length
+from psoba.errors import InputError
+from psoba.planner import PlanParams, plan
+from psoba.scene import load_scene
+
+OPEN = """
+name = "open"
+[terrain]
+extent = [300.0, 200.0]
+cell = 10.0
+base = 100.0
+[[terrain.peaks]]
+center = [150.0, 100.0]
+height = 40.0
+spread = [30.0, 30.0]
+[mission]
+start = [20.0, 100.0, 10.0]
+goal = [280.0, 100.0, 10.0]
+[airspace]
+ceiling_agl = 60.0
+min_clearance = 2.0
+[[buildings]]
+center = [80.0, 100.0]
+size = [20.0, 20.0, 30.0]
+"""
+
+QUICK = PlanParams(n_nodes=12, pop=30, iterations=30)
+
+
+def test_plan_finds_a_feasible_path_around_obstacles(write_scene):
+    sc = load_scene(write_scene(OPEN))
+    p = plan(sc, "psoba", QUICK, rng=3)
+    assert p.feasible and p.violations == () and p.message.startswith("feasible path")
+    np.testing.assert_allclose(p.curve[0], sc.mission.start_m)
+    np.testing.assert_allclose(p.curve[-1], sc.mission.goal_m)
+    assert p.length_m == pytest.approx(arc_length(p.curve))
+    assert p.length_m >= np.linalg.norm(np.subtract(sc.mission.goal_m, sc.mission.start_m))
+    assert p.nodes.shape == (14, 3) and p.curve.shape == (QUICK.curve_samples, 3)
+    assert p.terms_smoothed["total"] == pytest.approx(p.cost)
+    assert p.history.shape == (31,) and p.seed == 3
+    # the smoothed curve was checked: it clears the building and the hill
+    clear = sc.terrain.clearance(p.curve)
+    assert clear.min() >= -1e-6 and sc.building_depth(p.curve).max() == 0.0
+
+
+def test_same_seed_same_plan(write_scene):
+    sc = load_scene(write_scene(OPEN))
+    a = plan(sc, "deba", QUICK, rng=11)
+    b = plan(sc, "deba", QUICK, rng=11)
+    np.testing.assert_array_equal(a.nodes, b.nodes)
+    assert a.cost == b.cost
+
+
+def test_an_impossible_mission_says_why_and_where(write_scene):
+    # a wall taller than the ceiling across the whole terrain
+    wall = OPEN.replace(
+        "[[buildings]]\ncenter = [80.0, 100.0]\nsize = [20.0, 20.0, 30.0]",
+        "[[buildings]]\ncenter = [200.0, 100.0]\nsize = [10.0, 250.0, 500.0]",
+    )
+    sc = load_scene(write_scene(wall))
+    p = plan(sc, "psoba", QUICK, rng=0)
+    assert not p.feasible
+    assert "no feasible path" in p.message and "inside a building" in p.message
+    v = [x for x in p.violations if x.constraint == "inside a building"][0]
+    assert 195.0 <= v.where_m[0] <= 205.0  # where: at the wall
+
+
+def test_polyline_fitness_option(write_scene):
+    sc = load_scene(write_scene(OPEN))
+    p = plan(sc, "pso", PlanParams(n_nodes=12, pop=20, iterations=10, smooth=False), rng=1)
+    assert p.cost == pytest.approx(p.terms_raw["total"])
+    assert "feasible" in p.terms_smoothed  # feasibility is still judged on the smoothed curve
+    assert p.feasible == p.terms_smoothed["feasible"]
+
+
+@pytest.mark.parametrize(
+    ("kw", "match"),
+    [({"pop": 3}, "at least 4"), ({"iterations": 0}, "iterations"), ({"n_nodes": 1}, "n = 1")],
+)
+def test_bad_plan_parameters(kw, match):
+    with pytest.raises(InputError, match=match):
+        PlanParams(**kw)
+
+
+def test_paper_scene_paper_parameters_feasible():
+    p = plan(load_scene("paper"), "psoba", rng=2024)
+    assert p.feasible, p.message
+    assert p.iterations == 50 and p.params.pop == 100 and p.nodes.shape == (52, 3)
