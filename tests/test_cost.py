@@ -1,5 +1,6 @@
 """The vectorised cost against a slow, obviously-correct scalar loop; angles of known polylines."""
 
+import itertools
 import math
 
 import numpy as np
@@ -60,7 +61,7 @@ def ref_terms(model, path):
     m = sc.mission
     L0, ell, M = model.L0, model.ell, pr.penalty
     length = climb = 0.0
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
+    for a, b in itertools.pairwise(pts):
         length += math.dist(a, b)
         climb += max(0.0, b[2] - a[2])
     fuel = (length + pr.climb_factor * climb) / L0

@@ -66,7 +66,7 @@ def test_an_impossible_mission_says_why_and_where(write_scene):
     p = plan(sc, "psoba", QUICK, rng=0)
     assert not p.feasible
     assert "no feasible path" in p.message and "inside a building" in p.message
-    v = [x for x in p.violations if x.constraint == "inside a building"][0]
+    v = next(x for x in p.violations if x.constraint == "inside a building")
     assert 195.0 <= v.where_m[0] <= 205.0  # where: at the wall
 
 
