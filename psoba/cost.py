@@ -160,7 +160,7 @@ class CostModel:
             on the node polyline sampled densely along every segment.
         degree: B-spline degree.
         samples: number of samples of the evaluated geometry; by default enough for a spacing no
-            wider than half the smallest obstacle, half a terrain cell, and 1 % of |SE|.
+            wider than half the smallest obstacle, a terrain cell, and 1 % of |SE|.
     """
 
     scene: Scene
@@ -195,7 +195,7 @@ class CostModel:
             ]
             t = self.scene.terrain
             spacing = min([0.5 * min(sizes)] if sizes else [np.inf])
-            spacing = min(spacing, 0.5 * min(t.dx_m, t.dy_m), L0 / 100.0)
+            spacing = min(spacing, min(t.dx_m, t.dy_m), L0 / 100.0)
             # the path is longer than the straight line; 1.5 |SE| is a generous estimate
             n_samples = int(np.clip(math.ceil(1.5 * L0 / spacing), 100, 2000))
         object.__setattr__(self, "samples", n_samples)
@@ -231,32 +231,42 @@ class CostModel:
 
     def _required_clearance(self, pts: np.ndarray) -> np.ndarray:
         m = self.scene.mission
-        s, g = np.asarray(m.start_m), np.asarray(m.goal_m)
-        # Only samples near an end can need less than d_min; the rest need d_min exactly.
-        ds = np.hypot(pts[..., 0] - s[0], pts[..., 1] - s[1]) + m.start_agl_m
-        dg = np.hypot(pts[..., 0] - g[0], pts[..., 1] - g[1]) + m.goal_agl_m
-        np.minimum(ds, dg, out=ds)
-        return np.minimum(ds, self.scene.airspace.min_clearance_m, out=ds)
+        d_min = self.scene.airspace.min_clearance_m
+        req = np.full(pts.shape[:-1], d_min)
+        # Only samples within d_min − agl of an end (horizontally) can need less than d_min.
+        for end, agl in ((m.start_m, m.start_agl_m), (m.goal_m, m.goal_agl_m)):
+            reach = d_min - agl
+            if reach <= 0:
+                continue
+            near = np.abs(pts[..., 0] - end[0]) < reach
+            near &= np.abs(pts[..., 1] - end[1]) < reach
+            if near.any():
+                q = pts[near]
+                req[near] = np.minimum(
+                    req[near], agl + np.hypot(q[:, 0] - end[0], q[:, 1] - end[1])
+                )
+        return req
 
-    def _penalty(self, depth: np.ndarray) -> np.ndarray:
-        """P = fraction violating + mean depth / ℓ, over the sample axis."""
-        viol = depth > _TOL
-        return viol.mean(axis=-1) + depth.mean(axis=-1) / self.ell
+    HARD = ("low", "high", "building", "no_fly", "threat")
 
     def spatial(self, pts: np.ndarray) -> dict[str, np.ndarray]:
-        """Per-sample depths of every hard constraint and the clearance: arrays (pop, S)."""
+        """Per-sample depths (pop, S) of every hard constraint, and the clearance.
+
+        The five depths are views into one (5, pop, S) array under ``depth``, so the penalties
+        and the feasibility test reduce them in one pass each.
+        """
         sc = self.scene
         h = sc.terrain.clearance(pts)
         dist = sc.threat_distance(pts)
-        return {
-            "threat_distance": dist,
-            "clearance": h,
-            "low": np.maximum(self._required_clearance(pts) - h, 0.0),
-            "high": np.maximum(h - sc.airspace.ceiling_agl_m, 0.0),
-            "building": sc.building_depth(pts),
-            "no_fly": sc.no_fly_depth(pts),
-            "threat": sc.threat_depth(pts, dist),
-        }
+        depth = np.empty((5, *pts.shape[:-1]))
+        np.maximum(np.subtract(self._required_clearance(pts), h, out=depth[0]), 0.0, out=depth[0])
+        np.maximum(np.subtract(h, sc.airspace.ceiling_agl_m, out=depth[1]), 0.0, out=depth[1])
+        depth[2] = sc.building_depth(pts)
+        depth[3] = sc.no_fly_depth(pts)
+        depth[4] = sc.threat_depth(pts, dist)
+        out = {"depth": depth, "clearance": h, "threat_distance": dist}
+        out.update(zip(self.HARD, depth, strict=True))
+        return out
 
     # ------------------------------------------------------------ the terms
     def terms(self, paths: np.ndarray) -> dict[str, np.ndarray]:
@@ -269,17 +279,15 @@ class CostModel:
         pts = self.geometry(paths)
         sp = self.spatial(pts)
         d = np.diff(pts, axis=-2)
-        seg = np.linalg.norm(d, axis=-1)
+        seg = np.sqrt(np.einsum("...i,...i->...", d, d))
         fuel = (seg.sum(-1) + pr.climb_factor * np.maximum(d[..., 2], 0.0).sum(-1)) / self.L0
         h = sp["clearance"]
-        altitude = np.mean(np.clip(h, 0.0, None) / self.h_ref, axis=-1) + M * (
-            self._penalty(sp["low"]) + self._penalty(sp["high"])
-        )
-        collision = M * (
-            self._penalty(sp["building"])
-            + self._penalty(sp["no_fly"])
-            + self._penalty(sp["threat"])
-        )
+        depth = sp["depth"]
+        # P = fraction of samples violating + mean depth / ℓ, for the five constraints at once
+        n_s = depth.shape[-1]
+        P = np.count_nonzero(depth > _TOL, axis=-1) / n_s + depth.sum(axis=-1) / (n_s * self.ell)
+        altitude = np.maximum(h, 0.0).mean(axis=-1) / self.h_ref + M * (P[0] + P[1])
+        collision = M * (P[2] + P[3] + P[4])
         if len(sc_f := self.scene.threat_factors):
             rho = np.maximum(self.scene.threat_radii, self.ell)
             dist = sp["threat_distance"]  # (pop, S, K)
@@ -302,10 +310,7 @@ class CostModel:
         out["total"] = (
             w.fuel * fuel + w.altitude * altitude + w.collision * collision + w.manoeuvre * man
         )
-        hard = np.stack(
-            [sp[k].max(axis=-1) for k in ("low", "high", "building", "no_fly", "threat")]
-        )
-        out["feasible"] = np.all(hard <= _TOL, axis=0)
+        out["feasible"] = np.all(depth.max(axis=-1) <= _TOL, axis=0)
         out["manoeuvre_ok"] = man <= 0.0
         if single:
             out = {k: v[0] for k, v in out.items()}

@@ -117,12 +117,18 @@ class Scene:
         p = np.asarray(xyz, dtype=np.float64)
         x, y, z = p[..., 0], p[..., 1], p[..., 2]
         out = np.zeros(p.shape[:-1])
-        # One obstacle at a time: scenes have few, and this keeps temporaries at the points' size.
+        # One obstacle at a time (scenes have few), and the depth only where the cheap footprint
+        # test says a point can be inside: the cost function's hot path.
         for b in self.buildings:
             (cx, cy), (w, d, _) = b.center_m, b.size_m
-            depth = np.minimum(0.5 * w - np.abs(x - cx), 0.5 * d - np.abs(y - cy))
-            np.minimum(depth, b.roof_m - z, out=depth)
-            np.maximum(out, depth, out=out)
+            ax = 0.5 * w - np.abs(x - cx)
+            inside = ax > 0
+            inside &= z < b.roof_m
+            if not inside.any():
+                continue
+            ay = 0.5 * d - np.abs(y[inside] - cy)
+            depth = np.minimum(np.minimum(ax[inside], ay), b.roof_m - z[inside])
+            out[inside] = np.maximum(out[inside], depth)
         return out
 
     def no_fly_depth(self, xyz: np.ndarray) -> np.ndarray:
@@ -132,15 +138,22 @@ class Scene:
         out = np.zeros(p.shape[:-1])
         for zone in self.no_fly:
             cx, cy = zone.center_m
-            dh = np.hypot(x - cx, y - cy)
+            r = zone.radius_m
+            near = np.abs(x - cx) < r
+            near &= np.abs(y - cy) < r
+            near &= z < zone.top_m
+            if not near.any():
+                continue
+            xn, yn, zn = x[near], y[near], z[near]
+            dh = np.hypot(xn - cx, yn - cy)
             if zone.shape == "cone":
-                frac = np.clip((z - zone.base_m) / (zone.top_m - zone.base_m), 0.0, 1.0)
-                depth = zone.radius_m * (1.0 - frac) - dh
+                frac = np.clip((zn - zone.base_m) / (zone.top_m - zone.base_m), 0.0, 1.0)
+                depth = r * (1.0 - frac) - dh
             else:
-                depth = zone.radius_m - dh
+                depth = r - dh
             if math.isfinite(zone.top_m):
-                np.minimum(depth, zone.top_m - z, out=depth)
-            np.maximum(out, depth, out=out)
+                np.minimum(depth, zone.top_m - zn, out=depth)
+            out[near] = np.maximum(out[near], depth)
         return out
 
     def threat_distance(self, xyz: np.ndarray) -> np.ndarray:

@@ -43,6 +43,7 @@ class Terrain:
     offset_m: tuple[float, float] = (0.0, 0.0)
     filled_cells: int = 0
     _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
+    _coef: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         h = np.array(self.heights_m, dtype=np.float64)
@@ -71,6 +72,19 @@ class Terrain:
         ddx.setflags(write=False)
         ddy.setflags(write=False)
         object.__setattr__(self, "_grad", (ddx, ddy))
+        # Per cell, the bilinear coefficients (h00, h10−h00, h01−h00, h11−h10−h01+h00) side by
+        # side: one gather of a contiguous row per query point instead of four scattered ones.
+        coef = np.stack(
+            [
+                h[:-1, :-1],
+                h[:-1, 1:] - h[:-1, :-1],
+                h[1:, :-1] - h[:-1, :-1],
+                h[1:, 1:] - h[:-1, 1:] - h[1:, :-1] + h[:-1, :-1],
+            ],
+            axis=-1,
+        ).reshape(-1, 4)
+        coef.setflags(write=False)
+        object.__setattr__(self, "_coef", coef)
 
     # ------------------------------------------------------------------ extent
     @property
@@ -126,13 +140,10 @@ class Terrain:
     def height(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height (metres above sea level) under points of shape (..., ≥2): (...)."""
         i, j, tx, ty = self._cell(xy)
-        h = self.heights_m
-        h00 = h[j, i]
-        h10 = h[j, i + 1]
-        h01 = h[j + 1, i]
-        h11 = h[j + 1, i + 1]
+        c = self._coef[j * (self.shape[1] - 1) + i]
         # Bilinear: H = (1-tx)(1-ty)h00 + tx(1-ty)h10 + (1-tx)ty h01 + tx ty h11
-        return h00 + tx * (h10 - h00) + ty * (h01 - h00) + tx * ty * (h11 - h10 - h01 + h00)
+        #             = h00 + tx(h10−h00) + ty(h01−h00) + tx·ty(h11−h10−h01+h00)
+        return c[..., 0] + tx * (c[..., 1] + ty * c[..., 3]) + ty * c[..., 2]
 
     def clearance(self, xyz: np.ndarray) -> np.ndarray:
         """Height above the terrain (metres, negative underground) of points (..., 3): (...)."""

@@ -1,0 +1,87 @@
+"""Planner speed: PSOBA with the paper's parameters against NiaPy's bat algorithms.
+
+Runs, in one process on this machine, on the ``paper`` scene with the paper's budget (population
+100, 50 iterations, 50 nodes):
+- our PSOBA (and our BA, for reference), the whole population's cost in one vectorised call;
+- NiaPy's ``BatAlgorithm`` and ``HybridBatAlgorithm`` (Fister's DE-hybrid bat) with the same
+  population and iterations, calling our cost one path at a time, the way such libraries are used;
+and prints the median wall time of each over ``--runs`` seeds, each one's median final cost, and
+the ratios. NiaPy is in the ``bench`` extra: ``pip install '.[bench]'``.
+
+    python benchmarks/planner_speed.py --runs 5
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--scene", default="paper")
+    args = ap.parse_args()
+
+    from psoba.cost import CostModel
+    from psoba.encoding import Encoding
+    from psoba.planner import plan
+    from psoba.scene import load_scene
+
+    scene = load_scene(args.scene)
+    rows = {}
+    plan(scene, "psoba", rng=0)  # warm caches and imports
+    for alg in ("psoba", "ba"):
+        ts, costs = [], []
+        for seed in range(args.runs):
+            p = plan(scene, alg, rng=seed)
+            ts.append(p.plan_time_s)
+            costs.append(p.cost)
+        rows[f"ours {alg.upper()}"] = (statistics.median(ts), statistics.median(costs))
+
+    try:
+        from niapy.algorithms.basic import BatAlgorithm
+        from niapy.algorithms.modified import HybridBatAlgorithm
+        from niapy.problems import Problem
+        from niapy.task import Task
+    except ImportError:
+        print("NiaPy is not installed: pip install '.[bench]' for the comparison")
+    else:
+        enc = Encoding(scene, 50)
+        model = CostModel(scene, 50)
+
+        class PathCost(Problem):
+            def __init__(self):
+                super().__init__(dimension=enc.dim, lower=0.0, upper=1.0)
+
+            def _evaluate(self, x):
+                return float(model(enc.decode(x[None]))[0])
+
+        for label, cls in (
+            ("NiaPy BatAlgorithm", BatAlgorithm),
+            ("NiaPy HybridBatAlgorithm", HybridBatAlgorithm),
+        ):
+            ts, costs = [], []
+            for seed in range(args.runs):
+                algo = cls(population_size=100, loudness=0.97, pulse_rate=0.3, seed=seed)
+                task = Task(problem=PathCost(), max_iters=50)
+                t = time.perf_counter()
+                _, best = algo.run(task)
+                ts.append(time.perf_counter() - t)
+                costs.append(best)
+            rows[label] = (statistics.median(ts), statistics.median(costs))
+
+    base = rows["ours PSOBA"][0]
+    print(
+        f"scene {args.scene}, population 100, 50 iterations, 50 nodes, median of {args.runs} runs"
+    )
+    for label, (t, c) in rows.items():
+        ratio = "" if label == "ours PSOBA" else f"   PSOBA is {t / base:5.2f}× faster"
+        print(f"  {label:26s} {t:7.3f} s   final cost {c:8.3f}{ratio}")
+
+
+if __name__ == "__main__":
+    main()
