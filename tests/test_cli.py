@@ -9,7 +9,7 @@ from validation.cli import main
 
 
 def test_real_dem_summary(capsys):
-    assert main(["--scene", "real_dem"]) == 0
+    assert main(["--scene", "real_dem", "--no-plan"]) == 0
     out = capsys.readouterr().out
     assert "builtin:jacksboro" in out
     assert "7.00 km × 6.00 km" in out
@@ -17,8 +17,27 @@ def test_real_dem_summary(capsys):
 
 
 def test_quiet_prints_nothing(capsys):
-    assert main(["--scene", "paper", "--quiet"]) == 0
+    assert main(
+        ["--scene", "paper", "--quiet", "--pop", "10", "--iterations", "3", "--nodes", "8"]
+    ) in (0, 1)
     assert capsys.readouterr().out == ""
+
+
+def test_plan_on_the_real_dem_is_feasible_and_reproducible(capsys):
+    argv = ["--scene", "real_dem", "--seed", "5", "--pop", "40", "--iterations", "20"]
+    assert main(argv) == 0
+    first = capsys.readouterr().out
+    assert "verdict    feasible" in first and "PSOBA, seed 5" in first
+    assert main(argv) == 0
+    second = capsys.readouterr().out
+    strip = [line for line in first.splitlines() if not line.startswith("plan ")]
+    assert strip == [line for line in second.splitlines() if not line.startswith("plan ")]
+
+
+def test_an_impossible_plan_exits_1(write_scene, capsys):
+    wall = write_scene(replace={"size = [10.0, 20.0, 15.0]": "size = [10.0, 300.0, 500.0]"})
+    assert main(["--scene", str(wall), "--pop", "10", "--iterations", "3", "--nodes", "8"]) == 1
+    assert "NOT feasible" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize(
@@ -28,6 +47,12 @@ def test_quiet_prints_nothing(capsys):
         ([], "--scene"),
         (["--scene", "paper", "--bogus"], "unrecognized arguments: --bogus"),
         (["--scene", "/nonexistent/scene.toml"], "scene file not found"),
+        (["--scene", "paper", "--pop", "3"], "at least 4"),
+        (["--scene", "paper", "--iterations", "0"], "iterations = 0"),
+        (["--scene", "paper", "--nodes", "1"], "n = 1"),
+        (["--scene", "paper", "--seed", "-4"], "negative"),
+        (["--scene", "paper", "--algorithm", "ga"], "invalid choice: 'ga'"),
+        (["--scene", "paper", "--pop", "many"], "invalid int value"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, fragment):

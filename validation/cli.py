@@ -1,8 +1,8 @@
 """The ``validate`` command.
 
-``validate --scene NAME|FILE.toml`` loads a scene and prints what it holds: the terrain's extent
-and elevations, its obstacles and airspace, and what stands on the straight line from start to
-goal. Exit status: 0 success, 1 a check or gate failed, 2 bad input or usage (one line on stderr,
+``validate --scene NAME|FILE.toml`` loads a scene and prints what it holds (the terrain's extent
+and elevations, its obstacles and airspace, what stands on the straight line from start to goal),
+then plans a path and says whether its smoothed curve is feasible. Exit status: 0 success, 1 a check or gate failed, 2 bad input or usage (one line on stderr,
 no traceback).
 """
 
@@ -38,8 +38,45 @@ def _parser() -> argparse.ArgumentParser:
         metavar="NAME|FILE.toml",
         help="built-in scene (paper, real_dem) or a scene file",
     )
+    p.add_argument(
+        "--algorithm",
+        default="psoba",
+        type=str.lower,
+        choices=["psoba", "ba", "deba", "pso"],
+        help="planner (default psoba)",
+    )
+    p.add_argument(
+        "--seed",
+        type=_seed,
+        default=1,
+        help="random seed (default 1); the same seed gives the same result",
+    )
+    p.add_argument(
+        "--pop", type=int, default=100, metavar="N", help="population (default 100, the paper's)"
+    )
+    p.add_argument(
+        "--iterations",
+        type=int,
+        default=50,
+        metavar="N",
+        help="optimiser iterations (default 50, the paper's)",
+    )
+    p.add_argument(
+        "--nodes", type=int, default=50, metavar="N", help="path nodes n (default 50, the paper's)"
+    )
+    p.add_argument("--no-plan", action="store_true", help="only describe the scene")
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return p
+
+
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{v} is negative; give a seed ≥ 0")
+    return v
 
 
 def _fmt_km(m: float) -> str:
@@ -87,6 +124,30 @@ def scene_summary(scene) -> str:
     return "\n".join(r for r in rows if r is not None)
 
 
+def plan_summary(p) -> str:
+    """The plan in a few lines, for people."""
+    t = p.terms_smoothed
+    rows = [
+        f"plan       {p.algorithm.upper()}, seed {p.seed}, population {p.params.pop}, {p.iterations} iterations, "
+        f"{p.params.n_nodes} nodes: {p.nfev} evaluations in {p.plan_time_s:.2f} s, best last improved at iteration {p.final_iteration}",
+        f"cost       {p.cost:.4f} (fuel {t['fuel']:.3f}, altitude {t['altitude']:.3f}, collision {t['collision']:.3f}, "
+        f"manoeuvre {t['manoeuvre']:.3f})",
+        f"path       {_fmt_km(p.length_m)} smoothed, max turn {p.max_turn_deg:.1f}° (limit {p.params.cost.max_turn_deg:g}°), "
+        f"max pitch {p.max_pitch_deg:.1f}° (limit {p.params.cost.max_pitch_deg:g}°)",
+        f"verdict    {'feasible' if p.feasible else 'NOT feasible'}: {p.message}",
+    ]
+    return "\n".join(rows)
+
+
+def _progress(total: int, quiet: bool, desc: str):
+    """A tqdm bar on a terminal; nothing when not a TTY or when quiet."""
+    if quiet or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc=desc, unit="it", leave=False, file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -97,7 +158,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         scene = load_scene(args.scene)
         if not args.quiet:
             print(scene_summary(scene))
-        return EXIT_OK
+        if args.no_plan:
+            return EXIT_OK
+        from psoba.planner import PlanParams, plan
+
+        params = PlanParams(n_nodes=args.nodes, pop=args.pop, iterations=args.iterations)
+        bar = _progress(params.iterations, args.quiet, f"planning ({args.algorithm.upper()})")
+        try:
+            result = plan(
+                scene,
+                args.algorithm,
+                params,
+                rng=args.seed,
+                callback=(lambda i, f: bar.update(1)) if bar else None,
+            )
+        finally:
+            if bar is not None:
+                bar.close()
+        if not args.quiet:
+            print(plan_summary(result))
+        return EXIT_OK if result.feasible else EXIT_FAIL
     except InputError as exc:
         print(f"validate: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
