@@ -1,0 +1,335 @@
+"""A cascaded multicopter controller, PX4-style, in the project's frames (ENU, FLU body).
+
+    position P (+ velocity feed-forward)             100 Hz
+    → velocity PID (+ acceleration feed-forward, anti-windup)
+    → thrust vector: vertical priority, tilt limit, thrust limit
+    → attitude P (ZYX Euler errors → body-rate setpoints)   250 Hz
+    → body-rate PID (derivative on measurement, anti-windup)  every step
+    → mixer (thrust linearised by the identified thrust curve, saturation: attitude first)
+    → ESC inputs FR, AL, FL, AR
+
+Gains and limits are frozen dataclasses with units in their names. The defaults of
+:class:`Gains` are the design of ``flightsim.tuning`` for the plant identified from JSBSim's F450
+(a test reruns identification and design and compares). The loop runs on Python floats: at
+500 Hz a step must cost microseconds, and NumPy's per-call overhead would dominate.
+
+Mixer signs (FLU torques; found by stepping each motor pair in JSBSim, see tuning.py):
+    roll +  ← left motors (AL, FL);   pitch + (nose down) ← aft motors (AL, AR);
+    yaw + (anticlockwise from above) ← FL, AR.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from psoba.errors import InputError
+
+from .frames import G, wrap_pi
+
+
+def _positive(obj, names) -> None:
+    for name in names:
+        v = getattr(obj, name)
+        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+            raise InputError(f"{type(obj).__name__}.{name} = {v!r} must be a positive number")
+
+
+@dataclass(frozen=True)
+class Plant:
+    """What the controller knows of the vehicle: ``flightsim.tuning.identify()`` of JSBSim's F450.
+
+    thrust per motor T(u) = thrust_a_n·u² + thrust_b_n·u (N) at throttle u ∈ [0, 1];
+    angular acceleration per unit differential throttle (rad/s² per unit) about each body axis;
+    first-order motor lag ``motor_tau_s``.
+    """
+
+    mass_kg: float = 1.4
+    thrust_a_n: float = 10.5068
+    thrust_b_n: float = 4.0494
+    motor_tau_s: float = 0.056
+    k_roll: float = 473.92
+    k_pitch: float = 473.84
+    k_yaw: float = 227.14
+
+    def __post_init__(self) -> None:
+        _positive(self, [f.name for f in fields(self)])
+
+    def thrust_n(self, u: float) -> float:
+        return (self.thrust_a_n * u + self.thrust_b_n) * u
+
+    def throttle(self, thrust_n: float) -> float:
+        """Throttle of one motor for a thrust (N), the inverse of the thrust curve."""
+        a, b = self.thrust_a_n, self.thrust_b_n
+        t = max(thrust_n, 0.0)
+        return (-b + math.sqrt(b * b + 4.0 * a * t)) / (2.0 * a)
+
+    @property
+    def max_thrust_n(self) -> float:
+        return 4.0 * self.thrust_n(1.0)
+
+    @property
+    def hover_throttle(self) -> float:
+        return self.throttle(self.mass_kg * G / 4.0)
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Loop gains: ``flightsim.tuning.design(identify())`` for its default bandwidths.
+
+    Regenerate on purpose with ``python -m flightsim.tuning`` and copy its "designed gains";
+    ``tests/test_tuning.py`` fails when these drift from what the design gives.
+    """
+
+    pos_p: float = 1.4  # 1/s        horizontal position P
+    pos_z_p: float = 2.0  # 1/s        vertical position P
+    vel_p: float = 4.0  # 1/s        horizontal velocity PID, output acceleration
+    vel_i: float = 1.6  # 1/s²
+    vel_d: float = 0.0  # –
+    vel_z_p: float = 5.0
+    vel_z_i: float = 6.25
+    vel_z_d: float = 0.0
+    att_p: float = 7.0  # 1/s        roll/pitch
+    att_yaw_p: float = 2.0  # 1/s
+    rate_p: float = 0.0413  # throttle per rad/s      roll/pitch rate PID
+    rate_i: float = 0.124  # throttle per rad
+    rate_d: float = 0.00058  # throttle per rad/s²
+    rate_yaw_p: float = 0.018
+    rate_yaw_i: float = 0.0144
+    rate_yaw_d: float = 0.0
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, int | float)
+                or not math.isfinite(v)
+                or v < 0
+            ):
+                raise InputError(f"gain {f.name} = {v!r} must be a finite number ≥ 0")
+        _positive(
+            self,
+            ["pos_p", "pos_z_p", "vel_p", "vel_z_p", "att_p", "att_yaw_p", "rate_p", "rate_yaw_p"],
+        )
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Controller limits (PX4's defaults as a starting point)."""
+
+    tilt_max_rad: float = math.radians(45.0)
+    rate_max_rad_s: float = math.radians(220.0)
+    yaw_rate_max_rad_s: float = math.radians(120.0)
+    speed_max_mps: float = 15.0  # horizontal velocity setpoint
+    climb_max_mps: float = 4.0
+    descent_max_mps: float = 3.0
+    accel_up_max_mps2: float = 6.0
+    accel_down_max_mps2: float = 4.0
+    idle_throttle: float = 0.05
+    vel_i_max_mps2: float = 3.0
+    rate_i_max: float = 0.1
+    yaw_authority: float = 0.15  # largest share of throttle the yaw loop may use
+
+    def __post_init__(self) -> None:
+        _positive(self, [f.name for f in fields(self) if f.name != "idle_throttle"])
+        if not 0 <= self.idle_throttle < 0.5:
+            raise InputError(f"idle_throttle = {self.idle_throttle!r} must be in [0, 0.5)")
+        if not 0 < self.tilt_max_rad < math.radians(80):
+            raise InputError("tilt_max_rad must be between 0 and 80°")
+
+
+@dataclass
+class Diagnostics:
+    """What the controller did in its last step (for the flight log)."""
+
+    tilt_limited: bool = False
+    thrust_limited: bool = False
+    motor_saturated: bool = False
+    roll_sp: float = 0.0
+    pitch_sp: float = 0.0
+    yaw_sp: float = 0.0
+    p_sp: float = 0.0
+    q_sp: float = 0.0
+    r_sp: float = 0.0
+    thrust_sp_n: float = 0.0
+
+
+class Controller:
+    """The cascade. ``step`` takes the state (ENU/FLU, vehicle.State) and a reference, returns ESCs."""
+
+    def __init__(
+        self,
+        plant: Plant | None = None,
+        gains: Gains | None = None,
+        limits: Limits | None = None,
+        dt: float = 0.002,
+    ) -> None:
+        self.plant = plant or Plant()
+        self.gains = gains or Gains()
+        self.limits = limits or Limits()
+        self.dt = dt
+        self.pos_every = max(1, round(0.01 / dt))  # 100 Hz
+        self.att_every = max(1, round(0.004 / dt))  # 250 Hz
+        self.diag = Diagnostics()
+        self.reset()
+
+    def reset(self) -> None:
+        self.k = 0
+        self.iv = [0.0, 0.0, 0.0]
+        self.ir = [0.0, 0.0, 0.0]
+        self.prev_v = None
+        self.prev_w = None
+        self.acc_f = [0.0, 0.0, 0.0]
+        self.rate_sp = (0.0, 0.0, 0.0)
+        self.att_sp = (0.0, 0.0, 0.0)
+        self.thrust_n = self.plant.mass_kg * G
+        self.torque = (0.0, 0.0, 0.0)
+        self.diag = Diagnostics()
+
+    # ------------------------------------------------------------------ loops
+    def _position_velocity(self, s, ref) -> None:
+        g, lim, m = self.gains, self.limits, self.plant.mass_kg
+        dt = self.dt * self.pos_every
+        px, py, pz, vx, vy, vz, ax, ay, az, yaw_ref = ref
+        # position P + velocity feed-forward
+        vsx = vx + g.pos_p * (px - s.x)
+        vsy = vy + g.pos_p * (py - s.y)
+        vsz = vz + g.pos_z_p * (pz - s.z)
+        h = math.hypot(vsx, vsy)
+        if h > lim.speed_max_mps:
+            vsx, vsy = vsx * lim.speed_max_mps / h, vsy * lim.speed_max_mps / h
+        vsz = min(max(vsz, -lim.descent_max_mps), lim.climb_max_mps)
+        ex, ey, ez = vsx - s.vx, vsy - s.vy, vsz - s.vz
+        # measured acceleration (for the D term on measurement), low-passed
+        if self.prev_v is None:
+            self.prev_v = (s.vx, s.vy, s.vz)
+        a_meas = [(c - p) / dt for c, p in zip((s.vx, s.vy, s.vz), self.prev_v, strict=True)]
+        self.prev_v = (s.vx, s.vy, s.vz)
+        alpha = 0.5
+        self.acc_f = [self.acc_f[i] + alpha * (a_meas[i] - self.acc_f[i]) for i in range(3)]
+        iv = self.iv
+        # velocity PID + acceleration feed-forward
+        asx = ax + g.vel_p * ex + iv[0] - g.vel_d * self.acc_f[0]
+        asy = ay + g.vel_p * ey + iv[1] - g.vel_d * self.acc_f[1]
+        asz = az + g.vel_z_p * ez + iv[2] - g.vel_z_d * self.acc_f[2]
+        # vertical priority: the vertical demand first, within its limits
+        asz_c = min(max(asz, -lim.accel_down_max_mps2), lim.accel_up_max_mps2)
+        up = G + asz_c
+        max_thrust = self.plant.max_thrust_n * 0.9  # keep a margin for attitude control
+        a_tot_max = max_thrust / m
+        # tilt limit, then what thrust is left
+        ah_max = min(up * math.tan(lim.tilt_max_rad), math.sqrt(max(a_tot_max**2 - up * up, 0.0)))
+        ah = math.hypot(asx, asy)
+        tilt_limited = ah > ah_max
+        if tilt_limited:
+            asx, asy = asx * ah_max / ah, asy * ah_max / ah
+        # anti-windup: integrate only where the output is not saturated in the error's direction
+        sat_h = tilt_limited
+        if not sat_h:
+            iv[0] = min(max(iv[0] + g.vel_i * ex * dt, -lim.vel_i_max_mps2), lim.vel_i_max_mps2)
+            iv[1] = min(max(iv[1] + g.vel_i * ey * dt, -lim.vel_i_max_mps2), lim.vel_i_max_mps2)
+        if asz_c == asz or (asz > asz_c) != (ez > 0):
+            iv[2] = min(max(iv[2] + g.vel_z_i * ez * dt, -lim.vel_i_max_mps2), lim.vel_i_max_mps2)
+        # thrust vector → desired attitude (ZYX, FLU) with the reference yaw
+        fx, fy, fz = asx, asy, up
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        bx, by, bz = fx / norm, fy / norm, fz / norm
+        cy, sy = math.cos(yaw_ref), math.sin(yaw_ref)
+        hx = cy * bx + sy * by
+        hy = -sy * bx + cy * by
+        roll_sp = math.atan2(-hy, math.sqrt(hx * hx + bz * bz))
+        pitch_sp = math.atan2(hx, bz)
+        self.att_sp = (roll_sp, pitch_sp, yaw_ref)
+        # collective: the thrust vector's projection on the current body z axis
+        cr, sr = math.cos(s.roll), math.sin(s.roll)
+        cp, sp_ = math.cos(s.pitch), math.sin(s.pitch)
+        cyy, syy = math.cos(s.yaw), math.sin(s.yaw)
+        b3x = cyy * cr * sp_ + syy * sr
+        b3y = syy * cr * sp_ - cyy * sr
+        b3z = cr * cp
+        thrust = m * max(fx * b3x + fy * b3y + fz * b3z, 0.1 * G)
+        self.thrust_n = min(thrust, max_thrust)
+        d = self.diag
+        d.tilt_limited = tilt_limited
+        d.thrust_limited = thrust > max_thrust or asz_c != asz
+        d.roll_sp, d.pitch_sp, d.yaw_sp = self.att_sp
+        d.thrust_sp_n = self.thrust_n
+
+    def _attitude(self, s, yaw_rate_ff: float) -> None:
+        g, lim = self.gains, self.limits
+        r_sp, p_sp, y_sp = self.att_sp
+        # Euler-rate setpoints from the attitude errors, then the ZYX kinematics to body rates
+        dphi = g.att_p * wrap_pi(r_sp - s.roll)
+        dth = g.att_p * wrap_pi(p_sp - s.pitch)
+        dpsi = g.att_yaw_p * wrap_pi(y_sp - s.yaw) + yaw_rate_ff
+        dpsi = min(max(dpsi, -lim.yaw_rate_max_rad_s), lim.yaw_rate_max_rad_s)
+        sphi, cphi = math.sin(s.roll), math.cos(s.roll)
+        sth, cth = math.sin(s.pitch), math.cos(s.pitch)
+        p = dphi - sth * dpsi
+        q = cphi * dth + sphi * cth * dpsi
+        r = -sphi * dth + cphi * cth * dpsi
+        rm = lim.rate_max_rad_s
+        self.rate_sp = (
+            min(max(p, -rm), rm),
+            min(max(q, -rm), rm),
+            min(max(r, -lim.yaw_rate_max_rad_s), lim.yaw_rate_max_rad_s),
+        )
+        d = self.diag
+        d.p_sp, d.q_sp, d.r_sp = self.rate_sp
+
+    def _rates(self, s) -> None:
+        g, lim, dt = self.gains, self.limits, self.dt
+        w = (s.p, s.q, s.r)
+        if self.prev_w is None:
+            self.prev_w = w
+        dw = [(c - p) / dt for c, p in zip(w, self.prev_w, strict=True)]
+        self.prev_w = w
+        out = []
+        for i in range(3):
+            kp, ki, kd = (
+                (g.rate_p, g.rate_i, g.rate_d)
+                if i < 2
+                else (g.rate_yaw_p, g.rate_yaw_i, g.rate_yaw_d)
+            )
+            e = self.rate_sp[i] - w[i]
+            u = kp * e + self.ir[i] - kd * dw[i]
+            if not self.diag.motor_saturated:
+                self.ir[i] = min(max(self.ir[i] + ki * e * dt, -lim.rate_i_max), lim.rate_i_max)
+            out.append(u)
+        out[2] = min(max(out[2], -lim.yaw_authority), lim.yaw_authority)
+        self.torque = tuple(out)
+
+    def _mix(self) -> tuple[float, float, float, float]:
+        lim = self.limits
+        u0 = self.plant.throttle(self.thrust_n / 4.0)
+        tr, tp, ty = self.torque
+        # FR, AL, FL, AR
+        mix = [-tr - tp - ty, tr + tp - ty, tr - tp + ty, -tr + tp + ty]
+        lo, hi = lim.idle_throttle, 1.0
+        span = max(mix) - min(mix)
+        saturated = False
+        if span > hi - lo:  # not even the torque fits: scale it (attitude before thrust is lost)
+            scale = (hi - lo) / span
+            mix = [x * scale for x in mix]
+            saturated = True
+        top = u0 + max(mix)
+        bottom = u0 + min(mix)
+        if top > hi:
+            u0 -= top - hi
+            saturated = True
+        elif bottom < lo:
+            u0 += lo - bottom
+            saturated = True
+        self.diag.motor_saturated = saturated
+        return tuple(min(max(u0 + x, 0.0), 1.0) for x in mix)  # type: ignore[return-value]
+
+    def step(self, s, ref, yaw_rate_ff: float = 0.0) -> tuple[float, float, float, float]:
+        """One control step. ``ref`` = (px, py, pz, vx, vy, vz, ax, ay, az, yaw) in ENU."""
+        if self.k % self.pos_every == 0:
+            self._position_velocity(s, ref)
+        if self.k % self.att_every == 0:
+            self._attitude(s, yaw_rate_ff)
+        self._rates(s)
+        self.k += 1
+        return self._mix()

@@ -1,0 +1,265 @@
+"""The JSBSim vehicle: the bundled F450 quadcopter, loaded from the jsbsim package.
+
+Everything JSBSim speaks (NED, feet, geodetic, FRD body axes) is converted here to the project's
+ENU metres and FLU body axes (frames.py), and nowhere else. Every step, the height of the
+project's terrain under the vehicle is written to ``position/terrain-elevation-asl-ft``, so that
+JSBSim's ground contact is the real terrain.
+
+JSBSim's console output is routed through a logger of ours: nothing reaches the user's terminal
+unless ``verbose`` is set. Loading the F450 logs "INCOMPATIBLE CFG FILE" (a version header) and
+"Failed to tie property fcs/accel…" (duplicate sensor names); both are harmless and are kept in
+``messages`` like everything else.
+
+Motors: ESC inputs ``fcs/cmd{FR,AL,FL,AR}_ext_nd`` (engines 0 FR, 1 AL, 2 FL, 3 AR) on top of
+``fcs/throttle-cmd-norm`` (held at 0). The bundled rate loop (``fcs/ScasEngage``) stays off: the
+project flies its own cascade (controller.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import jsbsim
+
+from psoba.errors import InputError
+
+from .frames import FT, TangentPlane
+
+MOTORS = ("FR", "AL", "FL", "AR")
+
+
+class _Log(jsbsim.FGLogger):
+    """Collects JSBSim's log records; prints them only when asked."""
+
+    def __init__(self, verbose: bool = False) -> None:
+        super().__init__()
+        self.verbose = verbose
+        self.records: list[str] = []
+        self._buf: list[str] = []
+
+    def set_level(self, level) -> None:
+        self._buf = []
+
+    def file_location(self, filename, line) -> None:
+        pass
+
+    def message(self, text) -> None:
+        self._buf.append(str(text))
+
+    def format(self, fmt) -> None:
+        pass
+
+    def flush(self) -> None:
+        text = "".join(self._buf).strip()
+        self._buf = []
+        if text:
+            self.records.append(text)
+            if self.verbose:
+                print(f"[jsbsim] {text}")
+
+
+_LOGGER: _Log | None = None
+
+
+def _logger(verbose: bool) -> _Log:
+    global _LOGGER
+    if _LOGGER is None:
+        _LOGGER = _Log(verbose)
+        jsbsim.set_logger(_LOGGER)
+    _LOGGER.verbose = verbose
+    return _LOGGER
+
+
+@dataclass
+class State:
+    """Vehicle state in the project's frames (ENU metres, FLU body rates, radians)."""
+
+    x: float
+    y: float
+    z: float
+    vx: float
+    vy: float
+    vz: float
+    roll: float
+    pitch: float
+    yaw: float
+    p: float
+    q: float
+    r: float
+
+
+class Quadcopter:
+    """JSBSim's F450 at a fixed step.
+
+    Args:
+        plane: the tangent plane that maps local ENU to geodetic for JSBSim.
+        rate_hz: simulation rate (≥ 500 Hz: JSBSim's results for this model depend on the step).
+        verbose: let JSBSim's messages through to the terminal.
+    """
+
+    def __init__(self, plane: TangentPlane, rate_hz: float = 500.0, verbose: bool = False) -> None:
+        if not (
+            isinstance(rate_hz, int | float)
+            and math.isfinite(rate_hz)
+            and 500.0 <= rate_hz <= 5000.0
+        ):
+            raise InputError(
+                f"simulation rate {rate_hz!r} Hz cannot be run: the F450 model needs 500 Hz or more "
+                "(and more than 5000 Hz only wastes time); give a rate from 500 to 5000 Hz"
+            )
+        self.log = _logger(verbose)
+        self.plane = plane
+        self.dt = 1.0 / rate_hz
+        fdm = jsbsim.FGFDMExec(jsbsim.get_default_root_dir(), None)
+        fdm.set_debug_level(0)
+        if not fdm.load_model("F450"):
+            raise RuntimeError("JSBSim could not load its bundled F450 model; reinstall jsbsim")
+        fdm.set_dt(self.dt)
+        self.fdm = fdm
+        pm = fdm.get_property_manager()
+
+        def node(name):
+            return pm.get_node(name, True) if hasattr(pm, "get_node") else None
+
+        self._get = {
+            k: node(v).get_double_value
+            for k, v in {
+                "lat": "position/lat-geod-deg",
+                "lon": "position/long-gc-deg",
+                "h": "position/h-sl-ft",
+                "vn": "velocities/v-north-fps",
+                "ve": "velocities/v-east-fps",
+                "vd": "velocities/v-down-fps",
+                "phi": "attitude/phi-rad",
+                "theta": "attitude/theta-rad",
+                "psi": "attitude/psi-rad",
+                "p": "velocities/p-rad_sec",
+                "q": "velocities/q-rad_sec",
+                "r": "velocities/r-rad_sec",
+                "wn": "atmosphere/total-wind-north-fps",
+                "we": "atmosphere/total-wind-east-fps",
+                "wd": "atmosphere/total-wind-down-fps",
+            }.items()
+        }
+        self._set_motor = [node(f"fcs/cmd{m}_ext_nd").set_double_value for m in MOTORS]
+        self._set_terrain = node("position/terrain-elevation-asl-ft").set_double_value
+        self._esc = [node(f"fcs/throttle-pos-norm[{i}]").get_double_value for i in range(4)]
+
+    # -------------------------------------------------------------- setup
+    def reset(
+        self, x: float, y: float, z: float, yaw: float, ground_m: float, motors: float, seed: int
+    ) -> None:
+        """Place the vehicle at rest at ENU (x, y, z), heading ``yaw`` (ENU, radians).
+
+        The motors are spun up to ``motors`` before the start (0 for a start on the ground), so
+        that a start in hover is a hover, not a drop while the propellers spin up.
+        """
+        f = self.fdm
+        lat, lon = self.plane.to_geodetic(x, y)
+        f["simulation/randomseed"] = int(seed) % (2**31 - 1)
+        f["ic/lat-geod-deg"] = lat
+        f["ic/long-gc-deg"] = lon
+        f["ic/terrain-elevation-ft"] = ground_m / FT
+        f["ic/h-sl-ft"] = z / FT
+        f["ic/psi-true-deg"] = math.degrees(math.pi / 2 - yaw) % 360.0
+        for k in (
+            "ic/u-fps",
+            "ic/v-fps",
+            "ic/w-fps",
+            "ic/p-rad_sec",
+            "ic/q-rad_sec",
+            "ic/r-rad_sec",
+            "ic/phi-deg",
+            "ic/theta-deg",
+        ):
+            f[k] = 0.0
+        f["fcs/throttle-cmd-norm"] = 0.0
+        for i in range(4):
+            f[f"propulsion/engine[{i}]/set-running"] = 1
+        f.run_ic()
+        self.set_terrain(ground_m)
+        if motors > 0:
+            self.set_motors(motors, motors, motors, motors)
+            for _ in range(int(0.5 / self.dt)):
+                f.run()
+            f.run_ic()  # back to the start, at rest, propellers spinning
+        self.set_terrain(ground_m)
+
+    def set_wind(self, north_mps: float, east_mps: float, down_mps: float) -> None:
+        f = self.fdm
+        f["atmosphere/wind-north-fps"] = north_mps / FT
+        f["atmosphere/wind-east-fps"] = east_mps / FT
+        f["atmosphere/wind-down-fps"] = down_mps / FT
+
+    def set_turbulence(self, severity: int, wind_20ft_mps: float) -> None:
+        f = self.fdm
+        if severity <= 0:
+            f["atmosphere/turb-type"] = 0
+            return
+        f["atmosphere/turb-type"] = 3  # Milspec (Dryden)
+        f["atmosphere/turbulence/milspec/severity"] = int(severity)
+        f["atmosphere/turbulence/milspec/windspeed_at_20ft_AGL-fps"] = wind_20ft_mps / FT
+
+    def cosine_gust(
+        self,
+        start_s: float,
+        duration_s: float,
+        magnitude_mps: float,
+        east: float,
+        north: float,
+        up: float,
+    ) -> None:
+        """Start a (1 − cos) gust now: ramps up over start_s, holds duration_s, ramps down."""
+        f = self.fdm
+        f["atmosphere/cosine-gust/startup-duration-sec"] = start_s
+        f["atmosphere/cosine-gust/steady-duration-sec"] = duration_s
+        f["atmosphere/cosine-gust/end-duration-sec"] = start_s
+        f["atmosphere/cosine-gust/magnitude-ft_sec"] = magnitude_mps / FT
+        f["atmosphere/cosine-gust/frame"] = 3  # JSBSim eGustFrame: 1 body, 2 wind, 3 local (NED)
+        f["atmosphere/cosine-gust/X-velocity-ft_sec"] = north
+        f["atmosphere/cosine-gust/Y-velocity-ft_sec"] = east
+        f["atmosphere/cosine-gust/Z-velocity-ft_sec"] = -up
+        f["atmosphere/cosine-gust/start"] = 1
+
+    # -------------------------------------------------------------- loop
+    def set_motors(self, fr: float, al: float, fl: float, ar: float) -> None:
+        s = self._set_motor
+        s[0](fr)
+        s[1](al)
+        s[2](fl)
+        s[3](ar)
+
+    def set_terrain(self, ground_m: float) -> None:
+        self._set_terrain(ground_m / FT)
+
+    def step(self) -> bool:
+        return self.fdm.run()
+
+    def state(self) -> State:
+        g = self._get
+        x, y = self.plane.to_local(g["lat"](), g["lon"]())
+        psi = g["psi"]()
+        yaw = math.pi / 2 - psi
+        return State(
+            x=x,
+            y=y,
+            z=g["h"]() * FT,
+            vx=g["ve"]() * FT,
+            vy=g["vn"]() * FT,
+            vz=-g["vd"]() * FT,
+            roll=g["phi"](),
+            pitch=-g["theta"](),
+            yaw=math.atan2(math.sin(yaw), math.cos(yaw)),
+            p=g["p"](),
+            q=-g["q"](),
+            r=-g["r"](),
+        )
+
+    def wind_enu(self) -> tuple[float, float, float]:
+        g = self._get
+        return g["we"]() * FT, g["wn"]() * FT, -g["wd"]() * FT
+
+    def esc(self) -> tuple[float, float, float, float]:
+        e = self._esc
+        return e[0](), e[1](), e[2](), e[3]()
