@@ -71,7 +71,7 @@ def _logger(verbose: bool) -> _Log:
     return _LOGGER
 
 
-@dataclass
+@dataclass(slots=True)
 class State:
     """Vehicle state in the project's frames (ENU metres, FLU body rates, radians)."""
 

@@ -68,6 +68,58 @@ class Threat:
 
 
 @dataclass(frozen=True)
+class Gust:
+    """A (1 − cos) gust: rises over ``rise_s`` from ``start_s``, holds ``hold_s``, falls over ``rise_s``."""
+
+    start_s: float
+    rise_s: float
+    hold_s: float
+    magnitude_mps: float
+    direction: tuple[float, float, float] = (1.0, 0.0, 0.0)  # ENU, normalised when used
+
+
+@dataclass(frozen=True)
+class Wind:
+    """Weather for the flight: steady wind (ENU, m/s), Milspec turbulence, gusts."""
+
+    steady_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    turbulence: int = 0  # Milspec severity 0 (none) … 7
+    turbulence_wind_mps: float = 0.0  # wind speed at 20 ft above ground that scales it
+    gusts: tuple[Gust, ...] = ()
+
+    def __post_init__(self) -> None:
+        if (
+            isinstance(self.turbulence, bool)
+            or not isinstance(self.turbulence, int)
+            or not 0 <= self.turbulence <= 7
+        ):
+            raise InputError(
+                f"turbulence severity {self.turbulence!r} is not a Milspec severity; give a whole number 0–7"
+            )
+        if not (math.isfinite(self.turbulence_wind_mps) and 0 <= self.turbulence_wind_mps <= 60):
+            raise InputError(
+                f"turbulence wind {self.turbulence_wind_mps!r} m/s must be within 0–60 m/s"
+            )
+        if not all(math.isfinite(v) and abs(v) <= 60 for v in self.steady_mps):
+            raise InputError(
+                f"steady wind {list(self.steady_mps)} m/s must be finite and within ±60 m/s per axis"
+            )
+        for g in self.gusts:
+            if not (
+                g.start_s >= 0 and g.rise_s > 0 and g.hold_s >= 0 and 0 <= g.magnitude_mps <= 60
+            ):
+                raise InputError(
+                    f"gust {g} needs start ≥ 0 s, rise > 0 s, hold ≥ 0 s and a magnitude within 0–60 m/s"
+                )
+            if math.hypot(*g.direction) == 0:
+                raise InputError("a gust's direction must not be the zero vector")
+
+    @property
+    def calm(self) -> bool:
+        return not any(self.steady_mps) and self.turbulence == 0 and not self.gusts
+
+
+@dataclass(frozen=True)
 class Mission:
     """Start and goal as absolute ENU points, with the heights above ground they were given as."""
 
@@ -102,6 +154,7 @@ class Scene:
     threats: tuple[Threat, ...] = ()
     description: str = ""
     path: str = ""
+    wind: Wind = Wind()
 
     def __post_init__(self) -> None:
         radii = np.array([t.radius_m for t in self.threats], dtype=float)
@@ -456,6 +509,39 @@ def load_scene(spec: str | Path) -> Scene:
         ground = float(terrain.height(np.array(c[:2])))
         threats.append(Threat((c[0], c[1], ground + c[2]), rad, factor, tname))
 
+    wind = Wind()
+    wr = r.sub("wind")
+    if wr is not None:
+        gusts = []
+        for gr in wr.subs("gusts"):
+            gusts.append(
+                Gust(
+                    start_s=gr.number("start", nonneg=True),
+                    rise_s=gr.number("rise", 1.0, positive=True),
+                    hold_s=gr.number("hold", 2.0, nonneg=True),
+                    magnitude_mps=gr.number("magnitude", nonneg=True),
+                    direction=gr.vector("direction", 3, (1.0, 0.0, 0.0), what="[east, north, up]"),
+                )
+            )
+            gr.done()
+        sev = wr.get("turbulence", 0)
+        if isinstance(sev, bool) or not isinstance(sev, int) or not 0 <= sev <= 7:
+            raise wr.err(
+                "turbulence",
+                f"{sev!r} is not a Milspec severity",
+                "give a whole number from 0 (none) to 7",
+            )
+        try:
+            wind = Wind(
+                steady_mps=wr.vector("steady", 3, (0.0, 0.0, 0.0), what="[east, north, up] in m/s"),
+                turbulence=sev,
+                turbulence_wind_mps=wr.number("turbulence_wind", 10.0 if sev else 0.0, nonneg=True),
+                gusts=tuple(gusts),
+            )
+        except InputError as exc:
+            raise SceneError(f"{file}: wind: {exc}") from None
+        wr.done()
+
     m = r.sub("mission", required=True)
     assert m is not None
     start = m.vector("start", 3, what="[x, y, height above ground] in metres")
@@ -482,6 +568,7 @@ def load_scene(spec: str | Path) -> Scene:
         threats=tuple(threats),
         description=description,
         path=file,
+        wind=wind,
     )
     _check_point(file, "mission.start", s_abs, start[2], scene)
     _check_point(file, "mission.goal", g_abs, goal[2], scene)
