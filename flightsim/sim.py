@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from enum import Enum
+from enum import StrEnum
 
 import numpy as np
 
@@ -28,7 +28,7 @@ GEAR_M = 0.16  # the CG's height above the ground when the F450 stands on its le
 DEFAULT_ORIGIN = (36.5, -84.0)  # latitude, longitude of synthetic scenes (any will do)
 
 
-class ExitStatus(str, Enum):
+class ExitStatus(StrEnum):
     COMPLETED = "completed"
     CRASHED_TERRAIN = "crashed into the terrain"
     CRASHED_OBSTACLE = "crashed into a building"
@@ -216,7 +216,7 @@ def fly(
     n_ref = len(R)
     t_end_ref = reference.duration_s
     timeout = config.timeout_s if config.timeout_s is not None else 1.5 * t_end_ref + 30.0
-    n_steps = int(math.ceil(timeout / dt))
+    n_steps = math.ceil(timeout / dt)
     log_every = max(1, round(config.rate_hz / config.log_hz))
     gx, gy, gz = (float(v) for v in reference.pos[-1])
     rows: list[tuple] = []

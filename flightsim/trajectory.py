@@ -118,7 +118,7 @@ def timed_reference(
     ds = np.diff(s)
     kappa = curvature(p)
     # smooth the curvature over a few metres: a sampled curve's kinks are not the flown turns
-    w = max(1, int(round(5.0 / max(spacing_m, 1e-9))))
+    w = max(1, round(5.0 / max(spacing_m, 1e-9)))
     if len(kappa) > 2 * w + 1:
         kappa = np.convolve(
             np.pad(kappa, w, mode="edge"), np.ones(2 * w + 1) / (2 * w + 1), mode="valid"
