@@ -184,6 +184,7 @@ class Controller:
         self.rate_sp = (0.0, 0.0, 0.0)
         self.att_sp = (0.0, 0.0, 0.0)
         self.thrust_n = self.plant.mass_kg * G
+        self.u0 = self.plant.hover_throttle
         self.torque = (0.0, 0.0, 0.0)
         self.diag = Diagnostics()
 
@@ -250,6 +251,7 @@ class Controller:
         b3z = cr * cp
         thrust = m * max(fx * b3x + fy * b3y + fz * b3z, 0.1 * G)
         self.thrust_n = min(thrust, max_thrust)
+        self.u0 = self.plant.throttle(self.thrust_n / 4.0)
         d = self.diag
         d.tilt_limited = tilt_limited
         d.thrust_limited = thrust > max_thrust or asz_c != asz
@@ -279,50 +281,51 @@ class Controller:
         d.p_sp, d.q_sp, d.r_sp = self.rate_sp
 
     def _rates(self, s) -> None:
+        # Unrolled, with comparisons instead of min/max calls: this runs every simulation step.
         g, lim, dt = self.gains, self.limits, self.dt
-        w = (s.p, s.q, s.r)
-        if self.prev_w is None:
-            self.prev_w = w
-        dw = [(c - p) / dt for c, p in zip(w, self.prev_w, strict=True)]
-        self.prev_w = w
-        out = []
-        for i in range(3):
-            kp, ki, kd = (
-                (g.rate_p, g.rate_i, g.rate_d)
-                if i < 2
-                else (g.rate_yaw_p, g.rate_yaw_i, g.rate_yaw_d)
-            )
-            e = self.rate_sp[i] - w[i]
-            u = kp * e + self.ir[i] - kd * dw[i]
-            if not self.diag.motor_saturated:
-                self.ir[i] = min(max(self.ir[i] + ki * e * dt, -lim.rate_i_max), lim.rate_i_max)
-            out.append(u)
-        out[2] = min(max(out[2], -lim.yaw_authority), lim.yaw_authority)
-        self.torque = tuple(out)
+        p, q, r = s.p, s.q, s.r
+        pp, pq, pr = self.prev_w if self.prev_w is not None else (p, q, r)
+        self.prev_w = (p, q, r)
+        sp_p, sp_q, sp_r = self.rate_sp
+        ir = self.ir
+        ep, eq, er = sp_p - p, sp_q - q, sp_r - r
+        up = g.rate_p * ep + ir[0] - g.rate_d * (p - pp) / dt
+        uq = g.rate_p * eq + ir[1] - g.rate_d * (q - pq) / dt
+        ur = g.rate_yaw_p * er + ir[2] - g.rate_yaw_d * (r - pr) / dt
+        if not self.diag.motor_saturated:  # anti-windup: hold the integrators while saturated
+            m = lim.rate_i_max
+            v = ir[0] + g.rate_i * ep * dt
+            ir[0] = m if v > m else (-m if v < -m else v)
+            v = ir[1] + g.rate_i * eq * dt
+            ir[1] = m if v > m else (-m if v < -m else v)
+            v = ir[2] + g.rate_yaw_i * er * dt
+            ir[2] = m if v > m else (-m if v < -m else v)
+        ya = lim.yaw_authority
+        self.torque = (up, uq, ya if ur > ya else (-ya if ur < -ya else ur))
 
     def _mix(self) -> tuple[float, float, float, float]:
-        lim = self.limits
-        u0 = self.plant.throttle(self.thrust_n / 4.0)
+        lo = self.limits.idle_throttle
+        u0 = self.u0
         tr, tp, ty = self.torque
-        # FR, AL, FL, AR
-        mix = [-tr - tp - ty, tr + tp - ty, tr - tp + ty, -tr + tp + ty]
-        lo, hi = lim.idle_throttle, 1.0
-        span = max(mix) - min(mix)
+        m0 = -tr - tp - ty  # FR
+        m1 = tr + tp - ty  # AL
+        m2 = tr - tp + ty  # FL
+        m3 = -tr + tp + ty  # AR
+        top = max(m0, m1, m2, m3)
+        bottom = min(m0, m1, m2, m3)
         saturated = False
-        if span > hi - lo:  # not even the torque fits: scale it (attitude before thrust is lost)
-            scale = (hi - lo) / span
-            mix = [x * scale for x in mix]
+        if top - bottom > 1.0 - lo:  # not even the torque fits: scale it (attitude before thrust)
+            k = (1.0 - lo) / (top - bottom)
+            m0, m1, m2, m3, top, bottom = m0 * k, m1 * k, m2 * k, m3 * k, top * k, bottom * k
             saturated = True
-        top = u0 + max(mix)
-        bottom = u0 + min(mix)
-        if top > hi:
-            u0 -= top - hi
+        if u0 + top > 1.0:
+            u0 = 1.0 - top
             saturated = True
-        elif bottom < lo:
-            u0 += lo - bottom
+        elif u0 + bottom < lo:
+            u0 = lo - bottom
             saturated = True
         self.diag.motor_saturated = saturated
-        return tuple(min(max(u0 + x, 0.0), 1.0) for x in mix)  # type: ignore[return-value]
+        return (u0 + m0, u0 + m1, u0 + m2, u0 + m3)
 
     def step(self, s, ref, yaw_rate_ff: float = 0.0) -> tuple[float, float, float, float]:
         """One control step. ``ref`` = (px, py, pz, vx, vy, vz, ax, ay, az, yaw) in ENU."""

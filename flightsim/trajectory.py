@@ -182,3 +182,36 @@ def cross_track(ref: Reference, points: np.ndarray, chunk: int = 2048) -> np.nda
         d = np.linalg.norm(q - (a + t[..., None] * ab), axis=-1)
         out[start : start + chunk] = d.min(axis=1)
     return out
+
+
+def constant_speed_reference(points: np.ndarray, speed_mps: float, dt_s: float = 0.01) -> Reference:
+    """A polyline flown at one speed from the first point on, corners and climbs as they come.
+
+    No limit is respected: this is the reference a planner that ignores the vehicle would hand
+    over (and what the checks must catch), not one to fly.
+    """
+    c = np.asarray(points, dtype=float)
+    if c.ndim != 2 or c.shape[1] != 3 or len(c) < 2 or not np.all(np.isfinite(c)):
+        raise InputError("a polyline is an (N ≥ 2, 3) array of finite points")
+    if not (speed_mps > 0 and math.isfinite(speed_mps)):
+        raise InputError(f"speed {speed_mps!r} m/s must be a positive number")
+    p, s = _resample(c, 0.5)
+    t = np.arange(0.0, s[-1] / speed_mps + dt_s, dt_s)
+    s_t = np.minimum(t * speed_mps, s[-1])
+    pos = np.column_stack([np.interp(s_t, s, p[:, k]) for k in range(3)])
+    vel = np.gradient(pos, t, axis=0)
+    acc = np.gradient(vel, t, axis=0)
+    yaw = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
+    return Reference(
+        t,
+        s_t,
+        pos,
+        vel,
+        acc,
+        yaw,
+        np.gradient(yaw, t),
+        p,
+        s,
+        SpeedLimits(cruise_mps=speed_mps),
+        float(dt_s),
+    )

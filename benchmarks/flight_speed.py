@@ -1,0 +1,56 @@
+"""Flight speed: the closed loop's real-time factor at 500 Hz, and its cost against bare JSBSim.
+
+In one run on this machine:
+- bare JSBSim: ``FGFDMExec.run()`` of the F450 at 500 Hz with fixed motor commands;
+- the closed loop: ``flightsim.fly`` of the ``real_dem`` plan (PSOBA, seed 1) in calm air, the
+  whole flight: state read-out, terrain under the vehicle, controller, logging, outcome checks;
+and prints steps per second of both, the real-time factor of the closed loop (target ≥ 50×), and
+the ratio of one closed-loop step to one bare step (target ≤ 3×).
+
+    python benchmarks/flight_speed.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scene", default="real_dem")
+    ap.add_argument("--bare-steps", type=int, default=100_000)
+    args = ap.parse_args()
+
+    from flightsim.frames import TangentPlane
+    from flightsim.sim import fly
+    from flightsim.trajectory import timed_reference
+    from flightsim.vehicle import Quadcopter
+    from psoba.planner import plan
+    from psoba.scene import Wind, load_scene
+
+    q = Quadcopter(TangentPlane(36.5, -84.0), 500.0)
+    q.reset(0.0, 0.0, 500.0, 0.0, 0.0, 0.41, seed=0)
+    q.set_turbulence(0, 0.0)
+    q.set_motors(0.41, 0.41, 0.41, 0.41)
+    run = q.fdm.run
+    t = time.perf_counter()
+    for _ in range(args.bare_steps):
+        run()
+    bare = (time.perf_counter() - t) / args.bare_steps
+
+    scene = load_scene(args.scene)
+    p = plan(scene, "psoba", rng=1)
+    ref = timed_reference(p.curve)
+    log = fly(scene, ref, Wind(), seed=1)
+    closed = log.wall_time_s / log.steps
+    print(f"bare JSBSim F450 at 500 Hz: {1 / bare:9.0f} steps/s ({1 / bare / 500:5.0f}× real time)")
+    print(
+        f"closed loop on {args.scene}: {1 / closed:9.0f} steps/s ({log.duration_s / log.wall_time_s:5.0f}× real time), "
+        f"{log.duration_s:.0f} s flown in {log.wall_time_s:.1f} s, {log.status.value}"
+    )
+    print(f"one closed-loop step costs {closed / bare:.2f} bare JSBSim steps (target ≤ 3)")
+
+
+if __name__ == "__main__":
+    main()
