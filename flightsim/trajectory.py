@@ -169,19 +169,36 @@ def timed_reference(
     return Reference(t, s_t, pos, vel, acc, yaw, yaw_rate, p, s, limits, float(dt_s))
 
 
-def cross_track(ref: Reference, points: np.ndarray, chunk: int = 2048) -> np.ndarray:
-    """Distance (m) from each of the (K, 3) points to the reference's path polyline."""
-    a = ref.curve[:-1]
-    b = ref.curve[1:]
-    ab = b - a
-    ab2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12)
-    out = np.empty(len(points))
-    for start in range(0, len(points), chunk):
-        q = points[start : start + chunk, None, :]
-        t = np.clip(np.einsum("kij,ij->ki", q - a, ab) / ab2, 0.0, 1.0)
-        d = np.linalg.norm(q - (a + t[..., None] * ab), axis=-1)
-        out[start : start + chunk] = d.min(axis=1)
-    return out
+def cross_track(ref: Reference, points: np.ndarray) -> np.ndarray:
+    """Distance (m) from each of the (K, 3) points to the reference's path polyline.
+
+    A KD-tree over the path's vertices (resampled every metre) finds the four nearest vertices;
+    the distance is the least to the segments that meet at them. The nearest segment touches one of
+    them unless the path doubles back on itself within a few metres of the point.
+    """
+    from scipy.spatial import cKDTree
+
+    c = ref.curve
+    pts = np.asarray(points, dtype=float)
+    if len(c) < 2:
+        return np.linalg.norm(pts - c[0], axis=1)
+    k = min(4, len(c))
+    _, near = cKDTree(c).query(pts, k=k)
+    near = near.reshape(len(pts), k)
+    best = np.full(len(pts), np.inf)
+    for lo in [
+        near[:, j] + off for j in range(k) for off in (-1, 0)
+    ]:  # segments at the nearest vertices
+        lo = np.clip(lo, 0, len(c) - 2)
+        a, b = c[lo], c[lo + 1]
+        ab = b - a
+        t = np.clip(
+            np.einsum("ij,ij->i", pts - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-12),
+            0.0,
+            1.0,
+        )
+        best = np.minimum(best, np.linalg.norm(pts - (a + t[:, None] * ab), axis=1))
+    return best
 
 
 def constant_speed_reference(points: np.ndarray, speed_mps: float, dt_s: float = 0.01) -> Reference:

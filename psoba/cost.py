@@ -12,8 +12,11 @@ Altitude threat (paper Eq. 3)
     J_alt = mean_j h_j/h_max                                          (prefer low flight)
           + M·P(h_j < d_req,j) + M·P(h_j > h_max)
     where P(·) of a violation = fraction of samples violating + mean violation depth / ℓ,
-    d_req,j = min(d_min, agl_S + |p_j − S|_h, agl_E + |p_j − E|_h) lets the path leave the ground
-    at a start on the ground (the paper's S = (0, 0, 0)), and h_max is the ceiling above ground.
+    d_req,j = d_min + ½·Δs·|∇H(p_j)| keeps the path clear between samples too (Δs the path's
+    longest sample spacing: ½·Δs·|∇H| is what the terrain can rise, to first order, before the
+    next sample looks), and h_max is the ceiling above ground. The path runs between the
+    take-off and landing points, at d_min or more above the ground (scene.Mission), so no sample
+    is exempt.
 
 Collision threat (paper Eq. 4)
     J_col = Σ_k T_k · mean_j ρ_k / max(d_jk, ρ_k)                    (ρ_k = max(R_k, ℓ): T_k/d, scaled)
@@ -182,8 +185,8 @@ class CostModel:
             or not 1 <= self.degree <= 5
         ):
             raise InputError(f"B-spline degree {self.degree!r} must be a whole number from 1 to 5")
-        s = np.asarray(self.scene.mission.start_m)
-        g = np.asarray(self.scene.mission.goal_m)
+        s = np.asarray(self.scene.mission.takeoff_m)
+        g = np.asarray(self.scene.mission.landing_m)
         L0 = float(np.linalg.norm(g - s))
         object.__setattr__(self, "L0", L0)
         object.__setattr__(self, "ell", L0 / 100.0)
@@ -196,8 +199,8 @@ class CostModel:
             t = self.scene.terrain
             spacing = min([0.5 * min(sizes)] if sizes else [np.inf])
             spacing = min(spacing, min(t.dx_m, t.dy_m), L0 / 100.0)
-            # the path is longer than the straight line; 1.5 |SE| is a generous estimate
-            n_samples = int(np.clip(math.ceil(1.5 * L0 / spacing), 100, 2000))
+            # planned paths run up to about twice |SE| (the paper's box): sample for 2 |SE|
+            n_samples = int(np.clip(math.ceil(2.0 * L0 / spacing), 100, 2000))
         object.__setattr__(self, "samples", n_samples)
         n_ctrl = self.n_nodes + 2
         object.__setattr__(self, "basis", SplineBasis.build(n_ctrl, self.degree, n_samples))
@@ -229,37 +232,28 @@ class CostModel:
             return paths
         return np.einsum("sc,...cd->...sd", self._B_nodes, paths, optimize=True)
 
-    def _required_clearance(self, pts: np.ndarray) -> np.ndarray:
-        m = self.scene.mission
-        d_min = self.scene.airspace.min_clearance_m
-        req = np.full(pts.shape[:-1], d_min)
-        # Only samples within d_min − agl of an end (horizontally) can need less than d_min.
-        for end, agl in ((m.start_m, m.start_agl_m), (m.goal_m, m.goal_agl_m)):
-            reach = d_min - agl
-            if reach <= 0:
-                continue
-            near = np.abs(pts[..., 0] - end[0]) < reach
-            near &= np.abs(pts[..., 1] - end[1]) < reach
-            if near.any():
-                q = pts[near]
-                req[near] = np.minimum(
-                    req[near], agl + np.hypot(q[:, 0] - end[0], q[:, 1] - end[1])
-                )
-        return req
-
     HARD = ("low", "high", "building", "no_fly", "threat")
 
-    def spatial(self, pts: np.ndarray) -> dict[str, np.ndarray]:
+    def spatial(
+        self, pts: np.ndarray, spacing_m: np.ndarray | None = None
+    ) -> dict[str, np.ndarray]:
         """Per-sample depths (pop, S) of every hard constraint, and the clearance.
 
-        The five depths are views into one (5, pop, S) array under ``depth``, so the penalties
-        and the feasibility test reduce them in one pass each.
+        ``spacing_m`` (pop,): the distance between samples; when given, each sample must clear
+        the terrain by the required clearance plus ½·spacing·|∇H| there, what the terrain can rise
+        between two samples (to first order), so that a path cannot dip below the clearance where
+        no sample looks. The five depths are views into one (5, pop, S) array under ``depth``, so
+        the penalties and the feasibility test reduce them in one pass each.
         """
         sc = self.scene
         h = sc.terrain.clearance(pts)
         dist = sc.threat_distance(pts)
         depth = np.empty((5, *pts.shape[:-1]))
-        np.maximum(np.subtract(self._required_clearance(pts), h, out=depth[0]), 0.0, out=depth[0])
+        req = np.full(pts.shape[:-1], sc.airspace.min_clearance_m)
+        if spacing_m is not None:
+            g = sc.terrain.gradient(pts)
+            req += (0.5 * spacing_m)[..., None] * np.hypot(g[..., 0], g[..., 1])
+        np.maximum(np.subtract(req, h, out=depth[0]), 0.0, out=depth[0])
         np.maximum(np.subtract(h, sc.airspace.ceiling_agl_m, out=depth[1]), 0.0, out=depth[1])
         depth[2] = sc.building_depth(pts)
         depth[3] = sc.no_fly_depth(pts)
@@ -277,9 +271,9 @@ class CostModel:
         pr = self.params
         M = pr.penalty
         pts = self.geometry(paths)
-        sp = self.spatial(pts)
         d = np.diff(pts, axis=-2)
         seg = np.sqrt(np.einsum("...i,...i->...", d, d))
+        sp = self.spatial(pts, seg.max(axis=-1))
         fuel = (seg.sum(-1) + pr.climb_factor * np.maximum(d[..., 2], 0.0).sum(-1)) / self.L0
         h = sp["clearance"]
         depth = sp["depth"]
@@ -323,8 +317,13 @@ class CostModel:
     # ------------------------------------------------------------ reporting
     def violations(self, path: np.ndarray) -> list[Violation]:
         """Every hard constraint one node path (n+2, 3) breaks, with its worst place."""
-        pts = self.geometry(np.asarray(path, dtype=float)[None])[0]
-        sp = self.spatial(pts)
+        return self.violations_on(self.geometry(np.asarray(path, dtype=float)[None])[0])
+
+    def violations_on(self, pts: np.ndarray) -> list[Violation]:
+        """Every hard constraint the points (K, 3) of a path break, with the worst place."""
+        pts = np.asarray(pts, dtype=float)
+        sp = self.spatial(pts[None])
+        sp = {k: v[0] for k, v in sp.items() if k in self.HARD}
         names = {
             "low": "below the minimum clearance (terrain)",
             "high": "above the ceiling",

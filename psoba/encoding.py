@@ -1,6 +1,7 @@
 """Encoding of paths on perpendicular planes (paper §2.1, ``../shared/MODEL.md``).
 
-The horizontal projection of the segment from start S to goal E is divided into n+1 equal parts;
+S and E are the mission's take-off and landing points (the start and goal, raised to the minimum
+clearance where they are lower). The horizontal projection of the segment from S to E is divided into n+1 equal parts;
 through each of the n division points stands a vertical plane perpendicular to it. Node k lies on
 plane k: its along-track position is fixed, its lateral offset y'_k and its altitude z_k are the
 decision variables. A point of the unit cube [0, 1]^(2n) decodes to the path [S, P_1 … P_n, E]:
@@ -15,10 +16,9 @@ the scene has no ceiling). z_k is absolute altitude (the paper divides space int
 The lateral range is a corridor of ±``corridor``·|SE_h| about SE (default ±0.5·|SE_h|: for the
 paper's box the whole box), clipped to the terrain.
 
-Initial populations (:func:`random_paths`) are random smooth paths: at a few anchor planes a
-lateral offset uniform over the corridor and a height uniform between the minimum clearance and
-the ceiling above the terrain there, joined by monotone cubic interpolation, starting and ending
-at S and E. Random points of the cube itself are zigzags 8–13 times longer than SE, from which
+Initial populations (:func:`random_paths`) are random smooth paths: a random walk over a few
+anchor planes whose steps respect the vehicle's pitch and turn limits, kept in the corridor and
+the airspace, joined by monotone cubic interpolation, starting and ending at S and E. Random points of the cube itself are zigzags 8–13 times longer than SE, from which
 no optimiser of the paper's budget (100 × 50) recovers a smooth path; every algorithm is given
 the same initial population for the same seed.
 """
@@ -63,8 +63,9 @@ class Encoding:
             raise InputError(
                 f"number of nodes n = {n!r} must be a whole number ≥ 2; give n ≥ 2 (the paper uses 50)"
             )
-        s = np.asarray(self.scene.mission.start_m, dtype=float)
-        g = np.asarray(self.scene.mission.goal_m, dtype=float)
+        # the planned path runs from the take-off point to the landing point (scene.Mission)
+        s = np.asarray(self.scene.mission.takeoff_m, dtype=float)
+        g = np.asarray(self.scene.mission.landing_m, dtype=float)
         d = g[:2] - s[:2]
         L = float(np.hypot(*d))
         if L < 1e-6:
@@ -169,8 +170,22 @@ class Encoding:
         return np.vstack([self.start, inner, self.goal])
 
 
-def random_paths(enc: Encoding, rng: np.random.Generator, pop: int, anchors: int = 4) -> np.ndarray:
-    """Random smooth paths as unit-cube points (pop, 2n); see the module docstring."""
+def random_paths(
+    enc: Encoding,
+    rng: np.random.Generator,
+    pop: int,
+    anchors: int = 4,
+    max_pitch_deg: float = 30.0,
+    max_turn_deg: float = 60.0,
+) -> np.ndarray:
+    """Random smooth paths as unit-cube points (pop, 2n); see the module docstring.
+
+    The anchors are a random walk from S to E: from one anchor to the next the lateral offset
+    changes by at most tan(φ_max/2) and the altitude by at most tan(θ_max) times the distance
+    between them, then clipped to the corridor and to the airspace (minimum clearance to ceiling
+    above the terrain there); monotone cubic interpolation joins them. Initial paths that break
+    the vehicle's limits everywhere cannot be repaired in the paper's 50 iterations.
+    """
     from scipy.interpolate import PchipInterpolator
 
     n = enc.n_nodes
@@ -180,27 +195,37 @@ def random_paths(enc: Encoding, rng: np.random.Generator, pop: int, anchors: int
     # anchor planes, S and E at the ends (positions along the track in units of plane index)
     pos = np.concatenate([[0.0], np.linspace(1, n, k + 2)[1:-1], [n + 1.0]])
     nodes = np.arange(1, n + 1, dtype=float)
-    # lateral: 0 at S and E, uniform over the corridor at the anchors (in metres)
+    step = np.diff(pos) * enc.plane_spacing_m  # metres between anchors along the track
     a_idx = np.clip(np.round(pos[1:-1]).astype(int) - 1, 0, n - 1)
+    lat_lo, lat_hi = enc.lat_lo[a_idx], enc.lat_hi[a_idx]
+    # lateral random walk (0 at S and E, pulled back towards E over the last stretch)
     lat = np.zeros((pop, k + 2))
-    lat[:, 1:-1] = enc.lat_lo[a_idx] + rng.random((pop, k)) * (
-        enc.lat_hi[a_idx] - enc.lat_lo[a_idx]
-    )
-    off = PchipInterpolator(pos, lat, axis=1)(nodes)  # (pop, n)
-    xy = enc.base[None] + off[..., None] * enc.lateral
-    ground = sc.terrain.height(xy)
+    dmax_lat = np.tan(np.radians(max_turn_deg) / 2) * step
+    for j in range(1, k + 1):
+        lat[:, j] = np.clip(
+            lat[:, j - 1] + rng.uniform(-1, 1, pop) * dmax_lat[j - 1], lat_lo[j - 1], lat_hi[j - 1]
+        )
+    # altitude random walk above the terrain at the anchors
+    xy_a = enc.base[a_idx][None] + lat[:, 1:-1, None] * enc.lateral
+    ground_a = sc.terrain.height(xy_a)
     ceiling = (
         air.ceiling_agl_m
         if math.isfinite(air.ceiling_agl_m)
         else enc.z_hi - sc.terrain.elevation_range_m[1]
     )
     lo_agl = min(air.min_clearance_m, ceiling)
-    agl = np.empty((pop, k + 2))
-    agl[:, 0] = sc.mission.start_agl_m
-    agl[:, -1] = sc.mission.goal_agl_m
-    agl[:, 1:-1] = lo_agl + rng.random((pop, k)) * (ceiling - lo_agl)
-    z = ground + PchipInterpolator(pos, agl, axis=1)(nodes)
-    paths = np.concatenate([xy, z[..., None]], axis=-1)
+    z = np.empty((pop, k + 2))
+    z[:, 0], z[:, -1] = enc.start[2], enc.goal[2]
+    dmax_z = np.tan(np.radians(max_pitch_deg)) * step
+    for j in range(1, k + 1):
+        zj = z[:, j - 1] + rng.uniform(-1, 1, pop) * dmax_z[j - 1]
+        z[:, j] = np.clip(zj, ground_a[:, j - 1] + lo_agl, ground_a[:, j - 1] + ceiling)
+    off = PchipInterpolator(pos, lat, axis=1)(nodes)  # (pop, n)
+    xy = enc.base[None] + off[..., None] * enc.lateral
+    ground = sc.terrain.height(xy)
+    zi = PchipInterpolator(pos, z, axis=1)(nodes)
+    zi = np.clip(zi, ground + lo_agl, ground + ceiling)
+    paths = np.concatenate([xy, zi[..., None]], axis=-1)
     full = np.concatenate(
         [np.broadcast_to(enc.start, (pop, 1, 3)), paths, np.broadcast_to(enc.goal, (pop, 1, 3))],
         axis=1,

@@ -80,7 +80,8 @@ class Plan:
         curve: (curve_samples, 3) the smoothed curve.
         cost: fitness of the nodes as optimised (on the smoothed curve by default).
         terms_raw: cost terms of the node polyline; terms_smoothed: of the smoothed curve.
-        feasible: the smoothed curve breaks no hard constraint; violations: those it breaks.
+        feasible: the smoothed curve (all ``curve_samples`` points of it) breaks no hard
+            constraint; violations: those it breaks.
         manoeuvre_ok: no turn, pitch or segment limit is exceeded (on the evaluated geometry).
         length_m: arc length of the smoothed curve (the track length of the paper's tables).
         max_turn_deg, max_pitch_deg: of the evaluated manoeuvre polyline.
@@ -162,16 +163,24 @@ def plan(
         iterations=params.iterations,
         rng=gen,
         callback=callback,
-        init=lambda g, pop: random_paths(enc, g, pop),
+        init=lambda g, pop: random_paths(
+            enc,
+            g,
+            pop,
+            max_pitch_deg=params.cost.max_pitch_deg,
+            max_turn_deg=params.cost.max_turn_deg,
+        ),
     )
     nodes = enc.decode(res.x)
     basis = SplineBasis.build(params.n_nodes + 2, params.degree, params.curve_samples)
     curve = basis.curve(nodes)
     t_raw = _floats(raw_model.terms(nodes))
     t_smooth = _floats(smooth_model.terms(nodes))
-    violations = tuple(smooth_model.violations(nodes))
+    # Feasibility is judged on the output curve, denser than the optimiser's samples: what the
+    # samples skipped over is found here, and the plan says so.
+    violations = tuple(smooth_model.violations_on(curve))
     mp = model.manoeuvre_points(nodes[None])[0]
-    feasible = bool(t_smooth["feasible"])
+    feasible = not violations
     if feasible:
         msg = f"feasible path of {arc_length(curve):.1f} m found by {alg.name.upper()}"
     else:

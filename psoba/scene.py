@@ -121,12 +121,20 @@ class Wind:
 
 @dataclass(frozen=True)
 class Mission:
-    """Start and goal as absolute ENU points, with the heights above ground they were given as."""
+    """Start and goal as absolute ENU points, with the heights above ground they were given as.
+
+    ``takeoff_m`` and ``landing_m`` are where the planned path begins and ends: directly above the
+    start and the goal, at the minimum clearance when they are lower than that (a drone on the
+    ground takes off vertically to a safe height before it flies the plan, and descends
+    vertically at the end), otherwise the start and goal themselves.
+    """
 
     start_m: tuple[float, float, float]
     goal_m: tuple[float, float, float]
     start_agl_m: float
     goal_agl_m: float
+    takeoff_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    landing_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -561,6 +569,16 @@ def load_scene(spec: str | Path) -> Scene:
             tuple(float(v) for v in g_abs),  # type: ignore[arg-type]
             start[2],
             goal[2],
+            (
+                float(s_abs[0]),
+                float(s_abs[1]),
+                float(s_abs[2] + max(0.0, air.min_clearance_m - start[2])),
+            ),
+            (
+                float(g_abs[0]),
+                float(g_abs[1]),
+                float(g_abs[2] + max(0.0, air.min_clearance_m - goal[2])),
+            ),
         ),
         airspace=air,
         buildings=tuple(buildings),
@@ -572,6 +590,18 @@ def load_scene(spec: str | Path) -> Scene:
     )
     _check_point(file, "mission.start", s_abs, start[2], scene)
     _check_point(file, "mission.goal", g_abs, goal[2], scene)
+    for where, p, agl in (
+        ("mission.start", scene.mission.takeoff_m, start[2]),
+        ("mission.goal", scene.mission.landing_m, goal[2]),
+    ):
+        if agl < air.min_clearance_m:
+            _check_point(
+                file,
+                f"{where} (its take-off or landing point at the minimum clearance)",
+                np.array(p),
+                air.min_clearance_m,
+                scene,
+            )
     if math.hypot(goal[0] - start[0], goal[1] - start[1]) < 1e-6:
         raise SceneError(
             f"{file}: mission.goal: it stands directly above or at the start; move the goal away from the start"

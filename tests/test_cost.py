@@ -15,19 +15,26 @@ from psoba.scene import load_scene
 
 
 # ------------------------------------------------------------------ scalar reference
-def ref_height(ter, x, y):
+def _cell(ter, x, y):
     ny, nx = ter.shape
     fx = min(max((x - ter.x0_m) / ter.dx_m, 0.0), nx - 1.0)
     fy = min(max((y - ter.y0_m) / ter.dy_m, 0.0), ny - 1.0)
     i, j = min(int(fx), nx - 2), min(int(fy), ny - 2)
-    tx, ty = fx - i, fy - j
     h = ter.heights_m
-    return (
-        (1 - tx) * (1 - ty) * h[j, i]
-        + tx * (1 - ty) * h[j, i + 1]
-        + (1 - tx) * ty * h[j + 1, i]
-        + tx * ty * h[j + 1, i + 1]
-    )
+    return fx - i, fy - j, h[j, i], h[j, i + 1], h[j + 1, i], h[j + 1, i + 1]
+
+
+def ref_height(ter, x, y):
+    tx, ty, h00, h10, h01, h11 = _cell(ter, x, y)
+    return (1 - tx) * (1 - ty) * h00 + tx * (1 - ty) * h10 + (1 - tx) * ty * h01 + tx * ty * h11
+
+
+def ref_slope(ter, x, y):
+    """|∇H| of the bilinear patch."""
+    tx, ty, h00, h10, h01, h11 = _cell(ter, x, y)
+    gx = ((1 - ty) * (h10 - h00) + ty * (h11 - h01)) / ter.dx_m
+    gy = ((1 - tx) * (h01 - h00) + tx * (h11 - h10)) / ter.dy_m
+    return math.hypot(gx, gy)
 
 
 def ref_depths(scene, p):
@@ -58,11 +65,11 @@ def ref_terms(model, path):
     sc, pr = model.scene, model.params
     pts = model.geometry(path[None])[0]  # the samples (tested in test_bspline / below)
     S = len(pts)
-    m = sc.mission
     L0, ell, M = model.L0, model.ell, pr.penalty
-    length = climb = 0.0
+    length = climb = longest = 0.0
     for a, b in itertools.pairwise(pts):
         length += math.dist(a, b)
+        longest = max(longest, math.dist(a, b))
         climb += max(0.0, b[2] - a[2])
     fuel = (length + pr.climb_factor * climb) / L0
     sums = dict.fromkeys(["low", "high", "building", "no_fly", "threat"], 0.0)
@@ -71,11 +78,7 @@ def ref_terms(model, path):
     rho = [max(t.radius_m, ell) for t in sc.threats]
     for p in pts:
         h = p[2] - ref_height(sc.terrain, p[0], p[1])
-        req = min(
-            sc.airspace.min_clearance_m,
-            m.start_agl_m + math.hypot(p[0] - m.start_m[0], p[1] - m.start_m[1]),
-            m.goal_agl_m + math.hypot(p[0] - m.goal_m[0], p[1] - m.goal_m[1]),
-        )
+        req = sc.airspace.min_clearance_m + 0.5 * longest * ref_slope(sc.terrain, p[0], p[1])
         bd, nd, td, dists = ref_depths(sc, p)
         for key, depth in (
             ("low", req - h),
