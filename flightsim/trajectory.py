@@ -6,6 +6,10 @@ The speed along the path (arc length s) is the largest that respects, at every p
 and |dv/dt| ≤ a_max, starting and ending at rest: a forward pass v_i ≤ sqrt(v_{i−1}² + 2a·Δs)
 and a backward pass v_i ≤ sqrt(v_{i+1}² + 2a·Δs) over the arc length (the standard
 forward–backward speed-profile algorithm). Time follows from dt = 2Δs/(v_i + v_{i+1}).
+That profile switches its acceleration instantly (infinite jerk: a step of the attitude
+setpoint); s(t) is therefore averaged over ``jerk_window_s`` (jerk ≤ 2·a_max/window), and the
+speed limits are first taken as their minimum over that window's length of path, so that the
+smoothed speed stays within them. The curvature is the largest within ±2 m (conservative).
 Velocity is v·T; acceleration is the time derivative of that (tangential dv/dt and normal v²κ);
 yaw points along the horizontal direction of travel.
 """
@@ -30,6 +34,7 @@ class SpeedLimits:
     accel_mps2: float = 2.0
     lateral_accel_mps2: float = 3.0
     yaw_rate_rad_s: float = math.radians(60.0)
+    jerk_window_s: float = 1.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -80,7 +85,9 @@ def _resample(points: np.ndarray, spacing_m: float) -> tuple[np.ndarray, np.ndar
     p = points[keep]
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
     n = max(2, math.ceil(s[-1] / spacing_m) + 1)
-    su = np.linspace(0.0, s[-1], n)
+    # the uniform grid plus the original vertices, so that no corner (a take-off leg) is cut
+    su = np.union1d(np.linspace(0.0, s[-1], n), s)
+    su = su[np.concatenate([[True], np.diff(su) > 1e-6])]
     return np.column_stack([np.interp(su, s, p[:, k]) for k in range(3)]), su
 
 
@@ -116,13 +123,9 @@ def timed_reference(
     if s[-1] < 1e-6:
         raise InputError("the curve has no length: its points all coincide")
     ds = np.diff(s)
-    kappa = curvature(p)
-    # smooth the curvature over a few metres: a sampled curve's kinks are not the flown turns
-    w = max(1, round(5.0 / max(spacing_m, 1e-9)))
-    if len(kappa) > 2 * w + 1:
-        kappa = np.convolve(
-            np.pad(kappa, w, mode="edge"), np.ones(2 * w + 1) / (2 * w + 1), mode="valid"
-        )
+    from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
+
+    kappa = maximum_filter1d(curvature(p), size=max(1, round(4.0 / spacing_m)) | 1, mode="nearest")
     sin_g = np.clip(np.gradient(p[:, 2], s), -1.0, 1.0)  # s is 3-D arc length: dz/ds = sin γ
     vmax = np.full(len(s), limits.cruise_mps)
     with np.errstate(divide="ignore"):
@@ -133,7 +136,9 @@ def timed_reference(
         vmax = np.where(
             sin_g < -1e-9, np.minimum(vmax, limits.descent_mps / np.maximum(-sin_g, 1e-9)), vmax
         )
-    v = vmax.copy()
+    # the smoothing window covers up to cruise·window of path: take the limits' minimum over it
+    span = max(1, round(limits.cruise_mps * limits.jerk_window_s / spacing_m)) | 1
+    v = minimum_filter1d(vmax, size=span, mode="nearest")
     v[0] = v[-1] = 0.0
     a2 = 2.0 * limits.accel_mps2
     for i in range(1, len(v)):  # forward pass
@@ -145,10 +150,20 @@ def timed_reference(
     n_t = max(2, math.ceil(t_knots[-1] / dt_s) + 1)
     t = np.linspace(0.0, t_knots[-1], n_t)
     s_t = np.interp(t, t_knots, s)
+    w = max(1, round(limits.jerk_window_s / (t[1] - t[0])))
+    if w > 1 and n_t > 2:  # jerk limit: average s(t) over the window, at rest before and after
+        pad = w
+        ext = np.concatenate([np.zeros(pad), s_t, np.full(pad, s[-1])])
+        sm = uniform_filter1d(ext, size=w, mode="nearest")
+        t = np.concatenate([t, t[-1] + (np.arange(1, pad + 1)) * (t[1] - t[0])])
+        s_t = np.clip(sm[pad // 2 : pad // 2 + len(t)], 0.0, s[-1])
+        s_t[-1] = s[-1]
     pos = np.column_stack([np.interp(s_t, s, p[:, k]) for k in range(3)])
-    # velocity v(s)·T(s) and its time derivative, from the profile (not from differencing positions)
-    v_t = np.interp(s_t, s, v)
-    tang = np.gradient(p, s, axis=0)
+    # velocity (ds/dt)·T(s) and its time derivative; tangents averaged over ±2 m of path
+    v_t = np.gradient(s_t, t)
+    tang = uniform_filter1d(
+        np.gradient(p, s, axis=0), size=max(1, round(4.0 / spacing_m)) | 1, axis=0, mode="nearest"
+    )
     tang /= np.maximum(np.linalg.norm(tang, axis=1, keepdims=True), 1e-12)
     vel = v_t[:, None] * np.column_stack([np.interp(s_t, s, tang[:, k]) for k in range(3)])
     acc = np.gradient(vel, t, axis=0)

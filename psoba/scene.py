@@ -135,6 +135,7 @@ class Mission:
     goal_agl_m: float
     takeoff_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
     landing_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    cruise_speed_mps: float = 10.0
 
 
 @dataclass(frozen=True)
@@ -554,6 +555,13 @@ def load_scene(spec: str | Path) -> Scene:
     assert m is not None
     start = m.vector("start", 3, what="[x, y, height above ground] in metres")
     goal = m.vector("goal", 3, what="[x, y, height above ground] in metres")
+    cruise = m.number("cruise_speed", 10.0, positive=True)
+    if cruise > 30:
+        raise m.err(
+            "cruise_speed",
+            f"{cruise} m/s is beyond a small multicopter",
+            "give a speed up to 30 m/s",
+        )
     m.done()
     r.done()
 
@@ -579,6 +587,7 @@ def load_scene(spec: str | Path) -> Scene:
                 float(g_abs[1]),
                 float(g_abs[2] + max(0.0, air.min_clearance_m - goal[2])),
             ),
+            cruise,
         ),
         airspace=air,
         buildings=tuple(buildings),

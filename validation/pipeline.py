@@ -1,0 +1,217 @@
+"""One validation run: plan, time-parametrise, fly, judge — and the report of it.
+
+    outcome = run(scene, algorithm="psoba", seed=1)
+    report = outcome.report           # the dict written as report.json
+
+Seeds: the planner's generator is ``default_rng(seed)`` and JSBSim's turbulence is seeded with
+``seed``; the same seed gives the same plan, the same flight and the same report (wall times
+aside).
+"""
+
+from __future__ import annotations
+
+import math
+import platform
+import time
+from dataclasses import asdict, dataclass, field
+from importlib import metadata
+from typing import Any
+
+import numpy as np
+
+from flightsim.sim import FlightConfig, FlightLog, fly
+from flightsim.trajectory import Reference, SpeedLimits, timed_reference
+from psoba.planner import Plan, PlanParams, plan
+from psoba.scene import Scene, Wind
+
+from .checks import CheckResult, FlyLimits, flight_checks, plan_checks, verdict
+
+REPORT_FORMAT = 1
+
+
+@dataclass(frozen=True, eq=False)
+class Outcome:
+    scene: Scene
+    algorithm: str
+    seed: int
+    plan: Plan
+    reference: Reference | None
+    log: FlightLog | None
+    checks: tuple[CheckResult, ...]
+    verdict: str
+    wind: Wind
+    limits: FlyLimits
+    timings_s: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def report(self) -> dict[str, Any]:
+        return build_report(self)
+
+
+def flight_path(scene: Scene, p: Plan) -> np.ndarray:
+    """The plan's curve with the vertical take-off and landing legs added where there are any."""
+    m = scene.mission
+    parts = []
+    if m.takeoff_m != m.start_m:
+        parts.append(np.array([m.start_m]))
+    parts.append(p.curve)
+    if m.landing_m != m.goal_m:
+        parts.append(np.array([m.goal_m]))
+    return np.vstack(parts)
+
+
+def run(
+    scene: Scene,
+    algorithm: str = "psoba",
+    seed: int = 1,
+    params: PlanParams | None = None,
+    wind: Wind | None = None,
+    limits: FlyLimits | None = None,
+    speed: SpeedLimits | None = None,
+    flight: FlightConfig | None = None,
+    plan_progress=None,
+    flight_progress=None,
+) -> Outcome:
+    """Plan, fly and judge one mission (see the module docstring for the seeds)."""
+    limits = limits or FlyLimits()
+    wind = scene.wind if wind is None else wind
+    timings = {}
+    t = time.perf_counter()
+    p = plan(scene, algorithm, params, rng=seed, callback=plan_progress)
+    timings["plan"] = time.perf_counter() - t
+    checks = list(plan_checks(scene, p, limits))
+    ref = log = None
+    if p.feasible:
+        t = time.perf_counter()
+        speed = speed or SpeedLimits(cruise_mps=scene.mission.cruise_speed_mps)
+        ref = timed_reference(flight_path(scene, p), speed)
+        log = fly(scene, ref, wind, seed=seed, config=flight, progress=flight_progress)
+        timings["flight"] = time.perf_counter() - t
+        t = time.perf_counter()
+        checks += flight_checks(scene, log, limits)
+        timings["checks"] = time.perf_counter() - t
+    else:
+        checks.append(CheckResult("plan feasible", False, 0.0, 1.0, "", "min", detail=p.message))
+    return Outcome(
+        scene, p.algorithm, seed, p, ref, log, tuple(checks), verdict(checks), wind, limits, timings
+    )
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for dist in ("psoba-flight", "numpy", "scipy", "jsbsim", "rerun-sdk", "control", "rasterio"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _num(v):
+    if isinstance(v, bool | int | str) or v is None:
+        return v
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def build_report(o: Outcome) -> dict[str, Any]:
+    """The report (``../shared/DESIGN.md``, "Files a run writes"), JSON-ready."""
+    sc, p, log = o.scene, o.plan, o.log
+    by = {c.name: c for c in o.checks}
+
+    def val(name):
+        c = by.get(name)
+        return _num(c.value) if c is not None else None
+
+    flight = None
+    if log is not None:
+        obstacle = [c.value for c in o.checks if c.name.startswith("flown distance to")]
+        xt = by["cross-track error"]
+        flight = {
+            "duration_s": _num(log.duration_s),
+            "min_terrain_clearance_m": _num(float(np.min(log.clearance))) if len(log.t) else None,
+            "min_obstacle_clearance_m": _num(min(obstacle)) if obstacle else None,
+            "max_path_pitch_deg": val("path pitch (Eq. 6)"),
+            "max_path_turn_deg": val("path turn angle (Eq. 5)"),
+            "max_tilt_deg": val("flown tilt"),
+            "max_body_rate_deg_s": val("body rates"),
+            "max_climb_mps": val("climb rate"),
+            "max_descent_mps": val("descent rate"),
+            "max_cross_track_m": _num(xt.value),
+            "rms_cross_track_m": _num(float(xt.detail.split()[1]))
+            if xt.detail.startswith("RMS")
+            else None,
+            "motor_saturation_frac": _num(log.motor_saturation_frac),
+            "tilt_limit_frac": _num(log.tilt_limit_frac),
+            "reached_goal": bool(by["goal reached"].passed),
+            "crashed": bool(log.status.terminated),
+            "exit_status": log.status.value,
+            "terminated": bool(log.status.terminated),
+            "truncated": bool(log.status.truncated),
+            "message": log.message,
+            "cruise_speed_mps": _num(log.reference.limits.cruise_mps),
+            "wall_time_s": _num(log.wall_time_s),
+            "real_time_factor": _num(log.duration_s / log.wall_time_s)
+            if log.wall_time_s > 0
+            else None,
+        }
+    m = sc.mission
+    return {
+        "format": REPORT_FORMAT,
+        "scene": {
+            "name": sc.name,
+            "path": sc.path,
+            "terrain": sc.terrain.source,
+            "extent_m": [_num(sc.terrain.width_m), _num(sc.terrain.depth_m)],
+            "start_m": list(m.start_m),
+            "goal_m": list(m.goal_m),
+            "ceiling_agl_m": _num(sc.airspace.ceiling_agl_m),
+            "min_clearance_m": _num(sc.airspace.min_clearance_m),
+        },
+        "algorithm": o.algorithm,
+        "seed": o.seed,
+        "versions": _versions(),
+        "wind": {
+            "steady_mps": list(o.wind.steady_mps),
+            "turbulence": o.wind.turbulence,
+            "turbulence_wind_mps": o.wind.turbulence_wind_mps,
+            "gusts": [asdict(g) for g in o.wind.gusts],
+        },
+        "plan": {
+            "cost": _num(p.cost),
+            "cost_terms": {
+                k: _num(v)
+                for k, v in p.terms_smoothed.items()
+                if k not in ("feasible", "manoeuvre_ok", "total")
+            },
+            "cost_terms_raw": {
+                k: _num(v)
+                for k, v in p.terms_raw.items()
+                if k not in ("feasible", "manoeuvre_ok", "total")
+            },
+            "feasible": p.feasible,
+            "manoeuvre_ok": p.manoeuvre_ok,
+            "length_m": _num(p.length_m),
+            "plan_time_s": _num(p.plan_time_s),
+            "iterations": p.iterations,
+            "final_iteration": p.final_iteration,
+            "nfev": p.nfev,
+            "population": p.params.pop,
+            "nodes": p.params.n_nodes,
+            "message": p.message,
+            "violations": [
+                {
+                    "constraint": v.constraint,
+                    "fraction": v.fraction,
+                    "worst_m": v.worst_m,
+                    "where_m": list(v.where_m),
+                }
+                for v in p.violations
+            ],
+        },
+        "flight": flight,
+        "limits": {k: _num(v) for k, v in asdict(o.limits).items()},
+        "checks": [c.as_dict() for c in o.checks],
+        "verdict": o.verdict,
+        "timings_s": {k: _num(v) for k, v in o.timings_s.items()},
+    }
