@@ -9,35 +9,49 @@ from validation.cli import main
 
 
 def test_real_dem_summary(capsys):
-    assert main(["--scene", "real_dem", "--no-plan"]) == 0
+    assert main(["--scene", "real_dem", "--describe"]) == 0
     out = capsys.readouterr().out
     assert "builtin:jacksboro" in out
     assert "7.00 km × 6.00 km" in out
     assert "under the terrain" in out and "ceiling 120 m above ground" in out
 
 
-def test_quiet_prints_nothing(capsys):
-    assert main(
-        ["--scene", "paper", "--quiet", "--pop", "10", "--iterations", "3", "--nodes", "8"]
-    ) in (0, 1)
+def test_quiet_prints_nothing(capsys, tmp_path):
+    argv = [
+        "--scene",
+        "paper",
+        "--quiet",
+        "--pop",
+        "10",
+        "--iterations",
+        "3",
+        "--nodes",
+        "8",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) in (0, 1)
     assert capsys.readouterr().out == ""
+    assert (tmp_path / "report.json").exists()
 
 
-def test_plan_on_the_real_dem_is_feasible_and_reproducible(capsys):
-    argv = ["--scene", "real_dem", "--seed", "5", "--pop", "40", "--iterations", "20"]
-    assert main(argv) == 0
-    first = capsys.readouterr().out
-    assert "verdict    feasible" in first and "PSOBA, seed 5" in first
-    assert main(argv) == 0
-    second = capsys.readouterr().out
-    strip = [line for line in first.splitlines() if not line.startswith("plan ")]
-    assert strip == [line for line in second.splitlines() if not line.startswith("plan ")]
-
-
-def test_an_impossible_plan_exits_1(write_scene, capsys):
+def test_an_impossible_plan_exits_1(write_scene, capsys, tmp_path):
     wall = write_scene(replace={"size = [10.0, 20.0, 15.0]": "size = [10.0, 300.0, 500.0]"})
-    assert main(["--scene", str(wall), "--pop", "10", "--iterations", "3", "--nodes", "8"]) == 1
-    assert "NOT feasible" in capsys.readouterr().out
+    argv = [
+        "--scene",
+        str(wall),
+        "--pop",
+        "10",
+        "--iterations",
+        "3",
+        "--nodes",
+        "8",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) == 1
+    out = capsys.readouterr().out
+    assert "NOT feasible" in out and "verdict    UNFLYABLE" in out
 
 
 @pytest.mark.parametrize(

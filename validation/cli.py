@@ -1,21 +1,31 @@
-"""The ``validate`` command.
+"""The ``validate`` command: plan, fly, judge, record — and gate.
 
-``validate --scene NAME|FILE.toml`` loads a scene and prints what it holds (the terrain's extent
-and elevations, its obstacles and airspace, what stands on the straight line from start to goal),
-then plans a path and says whether its smoothed curve is feasible. Exit status: 0 success, 1 a check or gate failed, 2 bad input or usage (one line on stderr,
-no traceback).
+    validate --scene real_dem
+    validate --scene my.toml --algorithm ba --seed 7 --wind turbulence=3,15 --gates ci.toml \\
+             --baseline runs/main/report.json --junit junit.xml --out runs/pr
+
+Writes ``DIR/report.json`` and ``DIR/<scene>.rrd`` (default DIR: ``runs/<scene>-<algorithm>-<seed>``).
+Everything is written in a hidden staging folder inside DIR and moved into place only when the
+run is complete: a failed or interrupted run leaves nothing that looks finished.
+
+Exit status: 0 flyable and every gate holds; 1 a check or gate failed; 2 bad input or usage (one
+line on stderr, no traceback); 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import shutil
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from psoba.errors import InputError
 
-EXIT_OK, EXIT_FAIL, EXIT_USAGE = 0, 1, 2
+EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 class UsageError(InputError):
@@ -27,10 +37,20 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see '{self.prog} --help')")
 
 
+def _seed(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{v} is negative; give a seed ≥ 0")
+    return v
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(
         prog="validate",
-        description="Plan a police-drone path over terrain and prove it flyable.",
+        description="Plan a police-drone path over terrain and prove it flyable in JSBSim.",
     )
     p.add_argument(
         "--scene",
@@ -52,6 +72,24 @@ def _parser() -> argparse.ArgumentParser:
         help="random seed (default 1); the same seed gives the same result",
     )
     p.add_argument(
+        "--out", metavar="DIR", help="output folder (default runs/<scene>-<algorithm>-<seed>)"
+    )
+    p.add_argument(
+        "--wind",
+        action="append",
+        metavar="SPEC",
+        help="weather instead of the scene's, repeatable: calm | steady=E,N[,U] (m/s) | turbulence=SEV[,W20] "
+        "(Milspec severity 0-7, wind at 20 ft in m/s) | gust=START,MAG,E,N[,U[,RISE,HOLD]] (s, m/s, direction, s)",
+    )
+    p.add_argument(
+        "--gates",
+        metavar="FILE",
+        help="gates file (TOML): limits, metric bounds, baseline tolerances",
+    )
+    p.add_argument("--baseline", metavar="REPORT", help="an earlier report.json to compare with")
+    p.add_argument("--junit", metavar="FILE", help="also write the checks and gates as JUnit XML")
+    p.add_argument("--no-recording", action="store_true", help="do not write the Rerun recording")
+    p.add_argument(
         "--pop", type=int, default=100, metavar="N", help="population (default 100, the paper's)"
     )
     p.add_argument(
@@ -64,19 +102,59 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--nodes", type=int, default=50, metavar="N", help="path nodes n (default 50, the paper's)"
     )
-    p.add_argument("--no-plan", action="store_true", help="only describe the scene")
+    p.add_argument(
+        "--describe", action="store_true", help="only describe the scene; plan and fly nothing"
+    )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     return p
 
 
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{v} is negative; give a seed ≥ 0")
-    return v
+def parse_wind(specs: list[str], base):
+    """A Wind from --wind specs (see --help)."""
+    from psoba.scene import Gust, Wind
+
+    steady, turb, w20, gusts = (0.0, 0.0, 0.0), 0, 0.0, []
+
+    def nums(text, lo, hi, what):
+        try:
+            vals = [float(v) for v in text.split(",")]
+        except ValueError:
+            raise UsageError(f"--wind {what}={text}: not numbers; see 'validate --help'") from None
+        if not lo <= len(vals) <= hi or not all(math.isfinite(v) for v in vals):
+            raise UsageError(
+                f"--wind {what}={text}: give {lo} to {hi} finite numbers; see 'validate --help'"
+            )
+        return vals
+
+    for spec in specs:
+        key, _, val = spec.partition("=")
+        if key == "calm" and not val:
+            continue
+        if key == "steady":
+            v = nums(val, 2, 3, key)
+            steady = (v[0], v[1], v[2] if len(v) > 2 else 0.0)
+        elif key == "turbulence":
+            v = nums(val, 1, 2, key)
+            if v[0] != int(v[0]):
+                raise UsageError(f"--wind turbulence={val}: the severity is a whole number 0-7")
+            turb, w20 = int(v[0]), (v[1] if len(v) > 1 else 10.0)
+        elif key == "gust":
+            v = nums(val, 4, 7, key)
+            d = (v[2], v[3], v[4] if len(v) > 4 else 0.0)
+            gusts.append(
+                Gust(
+                    start_s=v[0],
+                    rise_s=v[5] if len(v) > 5 else 1.0,
+                    hold_s=v[6] if len(v) > 6 else 2.0,
+                    magnitude_mps=v[1],
+                    direction=d,
+                )
+            )
+        else:
+            raise UsageError(
+                f"--wind {spec!r}: unknown; give calm, steady=…, turbulence=… or gust=… (see 'validate --help')"
+            )
+    return Wind(steady, turb, w20, tuple(gusts))
 
 
 def _fmt_km(m: float) -> str:
@@ -85,13 +163,13 @@ def _fmt_km(m: float) -> str:
 
 def scene_summary(scene) -> str:
     """A short, honest description of a scene, for people."""
+    import numpy as np
+
     from psoba.scene import survey_straight_line
 
     t = scene.terrain
     lo, hi = t.elevation_range_m
     ny, nx = t.shape
-    import numpy as np
-
     xs = np.linspace(t.bounds[0], t.bounds[2], nx)
     ys = np.linspace(t.bounds[1], t.bounds[3], ny)
     grid = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
@@ -103,87 +181,218 @@ def scene_summary(scene) -> str:
     rows = [
         f"scene      {scene.name}  ({scene.path})",
         f"           {scene.description}" if scene.description else None,
-        f"terrain    {t.source}: {_fmt_km(t.width_m)} × {_fmt_km(t.depth_m)}, {nx} × {ny} nodes at "
-        f"{t.dx_m:.1f} × {t.dy_m:.1f} m",
+        f"terrain    {t.source}: {_fmt_km(t.width_m)} × {_fmt_km(t.depth_m)}, {nx} × {ny} nodes at {t.dx_m:.1f} × {t.dy_m:.1f} m",
         f"elevation  {lo:.1f} to {hi:.1f} m (relief {hi - lo:.1f} m), steepest slope {max_slope:.0f}°",
         f"nodata     {t.filled_cells} nodes filled by interpolation"
         if t.filled_cells
         else "nodata     none",
-        f"start      ({m.start_m[0]:.1f}, {m.start_m[1]:.1f}) m, ground {m.start_m[2] - m.start_agl_m:.1f} m, "
-        f"{m.start_agl_m:g} m above it",
-        f"goal       ({m.goal_m[0]:.1f}, {m.goal_m[1]:.1f}) m, ground {m.goal_m[2] - m.goal_agl_m:.1f} m, "
-        f"{m.goal_agl_m:g} m above it",
-        f"airspace   ceiling {ceiling}, minimum clearance {air.min_clearance_m:g} m",
-        f"obstacles  {len(scene.buildings)} building(s), {len(scene.no_fly)} no-fly zone(s), "
-        f"{len(scene.threats)} threat source(s)",
-        f"direct     {_fmt_km(line.length_m)} straight line ({_fmt_km(line.horizontal_m)} horizontal, "
-        f"{line.climb_m:+.1f} m): {100 * line.under_terrain_frac:.0f} % of it under the terrain "
-        f"(up to {line.max_depth_m:.1f} m deep), {line.in_buildings_m:.1f} m through buildings, "
-        f"{line.in_no_fly_m:.1f} m through no-fly zones, {line.in_threats_m:.1f} m inside threat radii",
+        f"start      ({m.start_m[0]:.1f}, {m.start_m[1]:.1f}) m, ground {m.start_m[2] - m.start_agl_m:.1f} m, {m.start_agl_m:g} m above it",
+        f"goal       ({m.goal_m[0]:.1f}, {m.goal_m[1]:.1f}) m, ground {m.goal_m[2] - m.goal_agl_m:.1f} m, {m.goal_agl_m:g} m above it",
+        f"airspace   ceiling {ceiling}, minimum clearance {air.min_clearance_m:g} m, cruise {m.cruise_speed_mps:g} m/s",
+        f"obstacles  {len(scene.buildings)} building(s), {len(scene.no_fly)} no-fly zone(s), {len(scene.threats)} threat source(s)",
+        f"direct     {_fmt_km(line.length_m)} straight line ({_fmt_km(line.horizontal_m)} horizontal, {line.climb_m:+.1f} m): "
+        f"{100 * line.under_terrain_frac:.0f} % of it under the terrain (up to {line.max_depth_m:.1f} m deep), "
+        f"{line.in_buildings_m:.1f} m through buildings, {line.in_no_fly_m:.1f} m through no-fly zones, "
+        f"{line.in_threats_m:.1f} m inside threat radii",
     ]
     return "\n".join(r for r in rows if r is not None)
 
 
 def plan_summary(p) -> str:
-    """The plan in a few lines, for people."""
     t = p.terms_smoothed
-    rows = [
-        f"plan       {p.algorithm.upper()}, seed {p.seed}, population {p.params.pop}, {p.iterations} iterations, "
-        f"{p.params.n_nodes} nodes: {p.nfev} evaluations in {p.plan_time_s:.2f} s, best last improved at iteration {p.final_iteration}",
-        f"cost       {p.cost:.4f} (fuel {t['fuel']:.3f}, altitude {t['altitude']:.3f}, collision {t['collision']:.3f}, "
-        f"manoeuvre {t['manoeuvre']:.3f})",
-        f"path       {_fmt_km(p.length_m)} smoothed, max turn {p.max_turn_deg:.1f}° (limit {p.params.cost.max_turn_deg:g}°), "
-        f"max pitch {p.max_pitch_deg:.1f}° (limit {p.params.cost.max_pitch_deg:g}°)",
-        f"verdict    {'feasible' if p.feasible else 'NOT feasible'}: {p.message}",
-    ]
+    return "\n".join(
+        [
+            f"plan       {p.algorithm.upper()}, seed {p.seed}, population {p.params.pop}, {p.iterations} iterations, "
+            f"{p.params.n_nodes} nodes: {p.nfev} evaluations in {p.plan_time_s:.2f} s, best last improved at iteration {p.final_iteration}",
+            f"cost       {p.cost:.4f} (fuel {t['fuel']:.3f}, altitude {t['altitude']:.3f}, collision {t['collision']:.3f}, manoeuvre {t['manoeuvre']:.3f})",
+            f"path       {_fmt_km(p.length_m)} smoothed, max turn {p.max_turn_deg:.1f}°, max pitch {p.max_pitch_deg:.1f}°, "
+            f"{'feasible' if p.feasible else 'NOT feasible'}: {p.message}",
+        ]
+    )
+
+
+def check_table(results) -> str:
+    rows = []
+    for c in results:
+        mark = "ok  " if c.passed else "FAIL"
+        op = {"max": "≤", "min": "≥"}.get(c.kind, "=")
+        where = (
+            f"  at ({c.where[0]:.0f}, {c.where[1]:.0f}, {c.where[2]:.0f})"
+            if (c.where and not c.passed)
+            else ""
+        )
+        when = f" t={c.when:.1f}s" if (c.when is not None and not c.passed) else ""
+        rows.append(
+            f"  {mark} {c.name:38s} {c.value:10.3f} {op} {c.limit:<9.4g} {c.unit}{where}{when}"
+        )
     return "\n".join(rows)
 
 
-def _progress(total: int, quiet: bool, desc: str):
-    """A tqdm bar on a terminal; nothing when not a TTY or when quiet."""
-    if quiet or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
+class _Bars:
+    """tqdm bars for planning and flight on a terminal; nothing otherwise."""
 
-    return tqdm(total=total, desc=desc, unit="it", leave=False, file=sys.stderr)
+    def __init__(self, enabled: bool) -> None:
+        self.enabled = enabled and sys.stderr.isatty()
+        self.bar = None
+
+    def plan(self, total):
+        if not self.enabled:
+            return None
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, desc="planning", unit="it", leave=False, file=sys.stderr)
+        return lambda i, f: self.bar.update(1)
+
+    def fly(self):
+        if not self.enabled:
+            return None
+        from tqdm import tqdm
+
+        state = {}
+
+        def cb(t, total):
+            if "bar" not in state:
+                self.close()
+                state["bar"] = self.bar = tqdm(
+                    total=round(total), desc="flying", unit="sim s", leave=False, file=sys.stderr
+                )
+            self.bar.update(1)
+
+        return cb
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+def _staging(out: Path) -> Path:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        stage = out / f".validate-{os.getpid()}"
+        stage.mkdir(exist_ok=True)
+        (stage / ".probe").write_text("")
+        (stage / ".probe").unlink()
+    except OSError as exc:
+        raise InputError(
+            f"output folder {out} is not writable ({exc.strerror}); give another --out"
+        ) from None
+    return stage
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
+    stage = None
+    bars = None
     try:
         args = _parser().parse_args(argv)
+        if argv and argv[0] == "campaign":
+            raise UsageError("campaigns are not available in this version")
+        from psoba.planner import PlanParams
         from psoba.scene import load_scene
 
         scene = load_scene(args.scene)
+        if args.describe:
+            if not args.quiet:
+                print(scene_summary(scene))
+            return EXIT_OK
+        params = PlanParams(n_nodes=args.nodes, pop=args.pop, iterations=args.iterations)
+        wind = parse_wind(args.wind, scene.wind) if args.wind else None
+        from .gates import compare_baseline, evaluate_gates, load_baseline, load_gates, write_junit
+        from .pipeline import run
+
+        gates = load_gates(args.gates) if args.gates else None
+        limits = gates.fly_limits() if gates else None
+        base_probe = {"scene": {"name": scene.name}}
+        baseline = load_baseline(args.baseline, base_probe) if args.baseline else None
+        out = (
+            Path(args.out)
+            if args.out
+            else Path("runs") / f"{scene.name}-{args.algorithm}-{args.seed}"
+        )
+        stage = _staging(out)
+        if args.junit:
+            jdir = Path(args.junit).resolve().parent
+            if not jdir.is_dir() or not os.access(jdir, os.W_OK):
+                raise InputError(
+                    f"--junit {args.junit}: its folder {jdir} does not exist or is not writable; give another path"
+                )
         if not args.quiet:
             print(scene_summary(scene))
-        if args.no_plan:
-            return EXIT_OK
-        from psoba.planner import PlanParams, plan
-
-        params = PlanParams(n_nodes=args.nodes, pop=args.pop, iterations=args.iterations)
-        bar = _progress(params.iterations, args.quiet, f"planning ({args.algorithm.upper()})")
-        try:
-            result = plan(
-                scene,
-                args.algorithm,
-                params,
-                rng=args.seed,
-                callback=(lambda i, f: bar.update(1)) if bar else None,
+        bars = _Bars(not args.quiet)
+        outcome = run(
+            scene,
+            args.algorithm,
+            args.seed,
+            params,
+            wind,
+            limits,
+            plan_progress=bars.plan(params.iterations),
+            flight_progress=bars.fly(),
+        )
+        bars.close()
+        report = outcome.report
+        gate_results = evaluate_gates(report, gates) if gates else []
+        if baseline is not None:
+            gate_results += compare_baseline(
+                report, baseline, gates.tolerances if (gates and gates.tolerances) else None
             )
-        finally:
-            if bar is not None:
-                bar.close()
+        report["gates"] = [g.as_dict() for g in gate_results]
+        ok = outcome.verdict == "flyable" and all(g.passed for g in gate_results)
+        report["exit_code"] = EXIT_OK if ok else EXIT_FAIL
+        # ------------------------------------------------------------ write, then move into place
+        staged = []
+        if not args.no_recording and outcome.log is not None:
+            from .recording import write_recording
+
+            staged.append(write_recording(stage / f"{scene.name}.rrd", outcome))
+        rp = stage / "report.json"
+        rp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        staged.append(rp)
+        if args.junit:
+            write_junit(args.junit, f"validate.{scene.name}", list(outcome.checks) + gate_results)
+        for f in staged:
+            os.replace(f, out / f.name)
+        shutil.rmtree(stage, ignore_errors=True)
+        stage = None
         if not args.quiet:
-            print(plan_summary(result))
-        return EXIT_OK if result.feasible else EXIT_FAIL
+            print(plan_summary(outcome.plan))
+            if outcome.log is not None:
+                lg = outcome.log
+                print(
+                    f"flight     {lg.status.value}: {lg.message}; {lg.duration_s:.1f} s flown in {lg.wall_time_s:.1f} s "
+                    f"({lg.duration_s / max(lg.wall_time_s, 1e-9):.0f}× real time), wind: "
+                    f"{'calm' if outcome.wind.calm else outcome.wind}"
+                )
+            print("checks")
+            print(check_table(outcome.checks))
+            if gate_results:
+                print("gates")
+                print(check_table(gate_results))
+            print(
+                f"verdict    {outcome.verdict.upper()}{'' if ok or outcome.verdict != 'flyable' else ', but a gate failed'}"
+            )
+            print(
+                f"wrote      {out / 'report.json'}"
+                + (
+                    ""
+                    if args.no_recording or outcome.log is None
+                    else f", {out / (scene.name + '.rrd')}  (rerun {out / (scene.name + '.rrd')})"
+                )
+            )
+        return EXIT_OK if ok else EXIT_FAIL
     except InputError as exc:
         print(f"validate: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except KeyboardInterrupt:
-        print("validate: interrupted", file=sys.stderr)
-        return 130
+        print("validate: interrupted; nothing was written", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    finally:
+        if bars is not None:
+            bars.close()
+        if stage is not None:
+            shutil.rmtree(stage, ignore_errors=True)
 
 
 def main_entry() -> None:

@@ -73,12 +73,28 @@ def run(
     flight_progress=None,
 ) -> Outcome:
     """Plan, fly and judge one mission (see the module docstring for the seeds)."""
-    limits = limits or FlyLimits()
-    wind = scene.wind if wind is None else wind
-    timings = {}
     t = time.perf_counter()
     p = plan(scene, algorithm, params, rng=seed, callback=plan_progress)
-    timings["plan"] = time.perf_counter() - t
+    plan_s = time.perf_counter() - t
+    o = judge(scene, p, seed, wind, limits, speed, flight, flight_progress)
+    o.timings_s["plan"] = plan_s
+    return o
+
+
+def judge(
+    scene: Scene,
+    p: Plan,
+    seed: int = 1,
+    wind: Wind | None = None,
+    limits: FlyLimits | None = None,
+    speed: SpeedLimits | None = None,
+    flight: FlightConfig | None = None,
+    flight_progress=None,
+) -> Outcome:
+    """Fly a plan (if it is feasible) and check plan and flight."""
+    limits = limits or FlyLimits()
+    wind = scene.wind if wind is None else wind
+    timings: dict[str, float] = {}
     checks = list(plan_checks(scene, p, limits))
     ref = log = None
     if p.feasible:

@@ -1,0 +1,322 @@
+"""The Rerun recording of a run: scene, plan, flight, metrics and violations, with a blueprint.
+
+Entity tree (``../shared/DESIGN.md``, "Files a run writes"):
+    world/…                static: terrain mesh coloured by height, buildings, no-fly zones,
+                           threats, start and goal; world/violations: where checks failed
+    plan/<algorithm>/…     static node path and smoothed curve; ``convergence`` on the
+                           ``iteration`` timeline
+    flight/…               ``sim_time`` timeline: vehicle pose, setpoint; static flown track
+                           coloured by clearance, and the reference
+    metrics/…              ``sim_time`` scalars with their limits: clearance, altitude above
+                           ground, tilt, speed, ESC commands, cross-track error
+    violations             text log entries at the time the failed checks happened
+One explicit ``RecordingStream``, whole series sent with ``send_columns``. The file is written
+under a temporary name and renamed when complete.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from flightsim.trajectory import cross_track
+
+from .pipeline import Outcome
+
+APP_ID = "psoba-flight"
+MAX_MESH_NODES = 250  # per side; larger terrains are decimated for the viewer
+
+
+def _colours(values: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
+    from matplotlib import colormaps
+
+    v = np.clip((values - lo) / max(hi - lo, 1e-9), 0.0, 1.0)
+    return (colormaps[cmap](v)[:, :3] * 255).astype(np.uint8)
+
+
+def _terrain_mesh(terrain):
+    ny, nx = terrain.shape
+    sy = max(1, math.ceil(ny / MAX_MESH_NODES))
+    sx = max(1, math.ceil(nx / MAX_MESH_NODES))
+    h = terrain.heights_m[::sy, ::sx]
+    my, mx = h.shape
+    xs = terrain.x0_m + np.arange(0, nx, sx) * terrain.dx_m
+    ys = terrain.y0_m + np.arange(0, ny, sy) * terrain.dy_m
+    X, Y = np.meshgrid(xs, ys)
+    verts = np.column_stack([X.ravel(), Y.ravel(), h.ravel()])
+    idx = np.arange(my * mx).reshape(my, mx)
+    a, b, c, d = (
+        idx[:-1, :-1].ravel(),
+        idx[:-1, 1:].ravel(),
+        idx[1:, :-1].ravel(),
+        idx[1:, 1:].ravel(),
+    )
+    tris = np.concatenate([np.column_stack([a, b, d]), np.column_stack([a, d, c])])
+    lo, hi = terrain.elevation_range_m
+    return verts, tris, _colours(verts[:, 2], lo, hi, "terrain")
+
+
+def _ring(cx, cy, r, z, n=48):
+    a = np.linspace(0, 2 * np.pi, n)
+    return np.column_stack([cx + r * np.cos(a), cy + r * np.sin(a), np.full(n, z)])
+
+
+def write_recording(path: Path, o: Outcome) -> Path:
+    """Write the recording of ``o`` to ``path`` (renamed into place when complete)."""
+    import rerun as rr
+    import rerun.blueprint as rrb
+
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    sc, p, log = o.scene, o.plan, o.log
+    rec = rr.RecordingStream(APP_ID, recording_id=f"{sc.name}-{o.algorithm}-{o.seed}")
+    alg = o.algorithm
+    limits = o.report["limits"]
+    d_min = sc.airspace.min_clearance_m
+    ceiling = sc.airspace.ceiling_agl_m
+    blueprint = rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(
+                    origin="/",
+                    contents=["+ /world/**", "+ /plan/**", "+ /flight/**"],
+                    name="scene and flight",
+                ),
+                rrb.TextLogView(origin="/violations", name="violations"),
+                row_shares=[4, 1],
+            ),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/metrics/clearance", name="terrain clearance (m)"),
+                rrb.TimeSeriesView(origin="/metrics/altitude_agl", name="height above ground (m)"),
+                rrb.TimeSeriesView(origin="/metrics/tilt", name="tilt (deg)"),
+                rrb.TimeSeriesView(origin="/metrics/speed", name="speed (m/s)"),
+                rrb.TimeSeriesView(origin="/metrics/cross_track", name="cross-track error (m)"),
+                rrb.TimeSeriesView(origin="/metrics/esc", name="ESC commands"),
+                rrb.TimeSeriesView(
+                    origin=f"/plan/{alg}/convergence", name="convergence (best fitness)"
+                ),
+            ),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(state="expanded"),
+    )
+    try:
+        rec.save(tmp, default_blueprint=blueprint)
+        rec.log("/", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        # ------------------------------------------------------------ world
+        verts, tris, cols = _terrain_mesh(sc.terrain)
+        rec.log(
+            "world/terrain",
+            rr.Mesh3D(vertex_positions=verts, triangle_indices=tris, vertex_colors=cols),
+            static=True,
+        )
+        if sc.buildings:
+            cen, half, names = [], [], []
+            for b in sc.buildings:
+                w, d, h = b.size_m
+                cen.append((b.center_m[0], b.center_m[1], b.roof_m - h / 2))
+                half.append((w / 2, d / 2, h / 2))
+                names.append(b.name or "building")
+            rec.log(
+                "world/buildings",
+                rr.Boxes3D(
+                    centers=cen,
+                    half_sizes=half,
+                    labels=names,
+                    colors=[(180, 90, 60)],
+                    fill_mode="solid",
+                ),
+                static=True,
+            )
+        for i, z in enumerate(sc.no_fly):
+            top = (
+                z.top_m
+                if math.isfinite(z.top_m)
+                else sc.terrain.elevation_range_m[1]
+                + (ceiling if math.isfinite(ceiling) else 100.0)
+            )
+            cx, cy = z.center_m
+            if z.shape == "cone":
+                strips = [
+                    _ring(cx, cy, z.radius_m * (1 - f), z.base_m + f * (top - z.base_m))
+                    for f in (0.0, 0.25, 0.5, 0.75)
+                ]
+                strips += [
+                    np.array(
+                        [
+                            [
+                                cx + z.radius_m * math.cos(a),
+                                cy + z.radius_m * math.sin(a),
+                                z.base_m,
+                            ],
+                            [cx, cy, top],
+                        ]
+                    )
+                    for a in np.linspace(0, 2 * np.pi, 8, endpoint=False)
+                ]
+            else:
+                strips = [_ring(cx, cy, z.radius_m, zz) for zz in np.linspace(z.base_m, top, 5)]
+            rec.log(
+                f"world/no_fly/{i}",
+                rr.LineStrips3D(strips, colors=[(220, 30, 30)], labels=[z.name or "no-fly zone"]),
+                static=True,
+            )
+        if sc.threats:
+            rec.log(
+                "world/threats",
+                rr.Ellipsoids3D(
+                    centers=[t.center_m for t in sc.threats],
+                    half_sizes=[(t.radius_m,) * 3 for t in sc.threats],
+                    labels=[t.name or "threat" for t in sc.threats],
+                    colors=[(255, 140, 0)],
+                ),
+                static=True,
+            )
+        m = sc.mission
+        rec.log(
+            "world/mission",
+            rr.Points3D(
+                [m.start_m, m.goal_m],
+                labels=["start", "goal"],
+                colors=[(0, 200, 0), (0, 90, 255)],
+                radii=[max(1.0, sc.terrain.width_m / 500)],
+            ),
+            static=True,
+        )
+        # ------------------------------------------------------------ plan
+        rec.log(
+            f"plan/{alg}/nodes",
+            rr.Points3D(
+                p.nodes, colors=[(120, 120, 120)], radii=[max(0.3, sc.terrain.width_m / 1500)]
+            ),
+            static=True,
+        )
+        rec.log(
+            f"plan/{alg}/node_path",
+            rr.LineStrips3D([p.nodes], colors=[(150, 150, 150)]),
+            static=True,
+        )
+        rec.log(
+            f"plan/{alg}/curve",
+            rr.LineStrips3D(
+                [p.curve], colors=[(140, 0, 40)], radii=[max(0.1, sc.terrain.width_m / 3000)]
+            ),
+            static=True,
+        )
+        rec.send_columns(
+            f"plan/{alg}/convergence",
+            indexes=[rr.TimeColumn("iteration", sequence=np.arange(len(p.history)))],
+            columns=rr.Scalars.columns(scalars=p.history),
+        )
+        # ------------------------------------------------------------ flight
+        if log is not None and len(log.t):
+            t = log.t
+            times = [rr.TimeColumn("sim_time", duration=t)]
+            clear = log.clearance
+            step = max(1, len(t) // 3000)
+            pts = log.pos[::step]
+            if len(pts) > 1:
+                segs = np.stack([pts[:-1], pts[1:]], axis=1)
+                seg_clear = clear[::step][:-1]
+                rec.log(
+                    "flight/path",
+                    rr.LineStrips3D(
+                        segs, colors=_colours(seg_clear, 0.0, 2 * max(d_min, 1.0), "RdYlGn")
+                    ),
+                    static=True,
+                )
+            rec.log(
+                "flight/reference",
+                rr.LineStrips3D(
+                    [log.reference.curve[:: max(1, len(log.reference.curve) // 5000)]],
+                    colors=[(90, 90, 255)],
+                ),
+                static=True,
+            )
+            from flightsim.frames import attitude_enu
+
+            # roll/pitch/yaw (ENU/FLU) back to JSBSim's NED angles for the one composition we trust
+            quat = attitude_enu(
+                log.att[:, 0], -log.att[:, 1], np.pi / 2 - log.att[:, 2]
+            ).as_quat()  # x, y, z, w
+            rec.send_columns(
+                "flight/vehicle",
+                indexes=times,
+                columns=rr.Transform3D.columns(translation=log.pos, quaternion=quat),
+            )
+            size = max(0.45, sc.terrain.width_m / 400)  # drawn larger than life on a large scene
+            rec.log(
+                "flight/vehicle/body",
+                rr.Boxes3D(half_sizes=[(size, size, size / 5)], colors=[(20, 20, 20)]),
+                static=True,
+            )
+            rec.log(
+                "flight/vehicle/heading",
+                rr.Arrows3D(vectors=[(2 * size, 0, 0)], colors=[(255, 0, 0)]),
+                static=True,
+            )
+            rec.send_columns(
+                "flight/setpoint",
+                indexes=times,
+                columns=rr.Points3D.columns(positions=log.pos_sp, radii=np.full(len(t), size / 2)),
+            )
+            xt = cross_track(log.reference, log.pos)
+            series = {
+                "metrics/clearance/flown": clear,
+                "metrics/clearance/limit": np.full(len(t), d_min * o.limits.flown_clearance_frac),
+                "metrics/altitude_agl/flown": clear,
+                "metrics/tilt/flown": np.degrees(log.tilt),
+                "metrics/tilt/limit": np.full(len(t), limits["max_tilt_deg"]),
+                "metrics/speed/flown": np.linalg.norm(log.vel, axis=1),
+                "metrics/speed/reference": np.linalg.norm(log.vel_sp, axis=1),
+                "metrics/cross_track/error": xt,
+                "metrics/cross_track/limit": np.full(len(t), limits["max_cross_track_m"]),
+            }
+            if math.isfinite(ceiling):
+                series["metrics/altitude_agl/ceiling"] = np.full(len(t), ceiling)
+            for i, name in enumerate(("FR", "AL", "FL", "AR")):
+                series[f"metrics/esc/{name}"] = log.esc[:, i]
+            for ent, values in series.items():
+                rec.send_columns(ent, indexes=times, columns=rr.Scalars.columns(scalars=values))
+        # ------------------------------------------------------------ violations
+        bad = [c for c in o.checks if not c.passed]
+        for c in bad:
+            rec.set_time("sim_time", duration=c.when or 0.0)
+            rec.log(
+                "violations",
+                rr.TextLog(
+                    f"{c.name}: {c.value:.3g} {c.unit} (limit {c.limit:g}) {c.detail}".strip(),
+                    level=rr.TextLogLevel.ERROR,
+                ),
+            )
+        rec.reset_time()
+        located = [c for c in bad if c.where is not None]
+        if located:
+            rec.log(
+                "world/violations",
+                rr.Points3D(
+                    [c.where for c in located],
+                    labels=[c.name for c in located],
+                    colors=[(255, 0, 255)],
+                    radii=[max(1.0, sc.terrain.width_m / 300)],
+                ),
+                static=True,
+            )
+        rec.set_time("sim_time", duration=0.0)
+        rec.log(
+            "violations",
+            rr.TextLog(
+                f"verdict: {o.verdict}",
+                level=rr.TextLogLevel.INFO if o.verdict == "flyable" else rr.TextLogLevel.ERROR,
+            ),
+        )
+        rec.flush()
+        rec.disconnect()
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
