@@ -286,9 +286,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     stage = None
     bars = None
     try:
-        args = _parser().parse_args(argv)
         if argv and argv[0] == "campaign":
-            raise UsageError("campaigns are not available in this version")
+            return campaign_main(argv[1:])
+        args = _parser().parse_args(argv)
         from psoba.planner import PlanParams
         from psoba.scene import load_scene
 
@@ -393,6 +393,181 @@ def main(argv: Sequence[str] | None = None) -> int:
             bars.close()
         if stage is not None:
             shutil.rmtree(stage, ignore_errors=True)
+
+
+def _campaign_parser() -> argparse.ArgumentParser:
+    p = _Parser(
+        prog="validate campaign",
+        description="Many seeded runs per algorithm: the paper's tables with flight.",
+    )
+    p.add_argument("--scene", required=True, metavar="NAME|FILE.toml")
+    p.add_argument(
+        "--algorithms",
+        default="ba,deba,pso,psoba",
+        metavar="A,B,…",
+        help="comma-separated (default ba,deba,pso,psoba)",
+    )
+    p.add_argument(
+        "--runs", type=int, default=100, metavar="N", help="runs per algorithm (default 100)"
+    )
+    p.add_argument(
+        "--seed",
+        type=_seed,
+        default=2024,
+        help="root seed: runs use SeedSequence(seed).spawn(runs) (default 2024)",
+    )
+    p.add_argument("--wind", action="append", metavar="SPEC", help="as for validate (repeatable)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=int,
+        metavar="K",
+        help="local worker processes (default: the number of cores)",
+    )
+    where.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="a Dask scheduler, e.g. tcp://host:8786 (needs the dask extra)",
+    )
+    p.add_argument(
+        "--out", metavar="DIR", help="output folder (default runs/campaign-<scene>-<seed>)"
+    )
+    p.add_argument(
+        "--fly",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="fly every plan (default) or plan only",
+    )
+    p.add_argument("--pop", type=int, default=100, metavar="N")
+    p.add_argument("--iterations", type=int, default=50, metavar="N")
+    p.add_argument("--nodes", type=int, default=50, metavar="N")
+    p.add_argument(
+        "--gates",
+        metavar="FILE",
+        help="campaign gates (TOML): [campaign] bounds, [baseline] tolerances",
+    )
+    p.add_argument(
+        "--baseline", metavar="CAMPAIGN", help="an earlier campaign.json to compare with"
+    )
+    p.add_argument(
+        "--recording", action="store_true", help="also write campaign.rrd with every planned path"
+    )
+    p.add_argument("--quiet", action="store_true")
+    return p
+
+
+def campaign_main(argv: list[str]) -> int:
+    """``validate campaign``: see --help. Exit codes as for validate."""
+    from .campaign import (
+        CampaignSpec,
+        evaluate_campaign_gates,
+        load_campaign_baseline,
+        load_campaign_gates,
+        make_executor,
+        run_campaign,
+        summary_table,
+        write_csv,
+        write_paths_recording,
+        write_plots,
+    )
+
+    args = _campaign_parser().parse_args(argv)
+    from psoba.planner import PlanParams
+    from psoba.scene import load_scene
+
+    scene = load_scene(args.scene)
+    PlanParams(n_nodes=args.nodes, pop=args.pop, iterations=args.iterations)  # validate early
+    wind = parse_wind(args.wind, scene.wind) if args.wind else None
+    algs = tuple(a.strip().lower() for a in args.algorithms.split(",") if a.strip())
+    spec = CampaignSpec(
+        args.scene,
+        algs,
+        args.runs,
+        args.seed,
+        args.fly,
+        wind,
+        args.pop,
+        args.iterations,
+        args.nodes,
+    )
+    gates = load_campaign_gates(args.gates) if args.gates else None
+    baseline = load_campaign_baseline(args.baseline, args.scene) if args.baseline else None
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: give at least 1")
+    out = Path(args.out) if args.out else Path("runs") / f"campaign-{scene.name}-{args.seed}"
+    stage = _staging(out)
+    try:
+        executor, close = make_executor(args.workers, args.scheduler)
+        describe = (
+            f"dask {args.scheduler}"
+            if args.scheduler
+            else f"{args.workers or os.cpu_count()} local process(es)"
+        )
+        bar = None
+        if not args.quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            bar = tqdm(total=len(spec.tasks()), desc="campaign", unit="run", file=sys.stderr)
+
+        def progress(done, total, failures):
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(failed=failures)
+
+        try:
+            result = run_campaign(spec, executor, describe, progress)
+        finally:
+            if bar is not None:
+                bar.close()
+            close()
+        data = result.as_json()
+        results = evaluate_campaign_gates(result.summary, gates, baseline) if gates else []
+        data["gates"] = [r.as_dict() for r in results]
+        failed_runs = sum(r["status"] != "ok" for r in result.rows)
+        # the campaign's figures are data; what passes or fails is said by the gates (and runs that errored)
+        ok = all(r.passed for r in results) and failed_runs == 0
+        suffix = ".partial" if result.interrupted else ""
+        staged = []
+        jp = stage / f"campaign{suffix}.json"
+        jp.write_text(json.dumps(data, indent=1, default=float) + "\n", encoding="utf-8")
+        staged.append(jp)
+        cp = stage / f"campaign{suffix}.csv"
+        write_csv(cp, result.rows)
+        staged.append(cp)
+        if not result.interrupted:
+            staged += write_plots(stage, result)
+            if args.recording:
+                write_paths_recording(stage / "campaign.rrd", result)
+                staged.append(stage / "campaign.rrd")
+        for f in staged:
+            os.replace(f, out / f.name)
+        if not args.quiet:
+            print(
+                f"{scene.name}: {args.runs} run(s) × {len(algs)} algorithm(s), {'plan and fly' if spec.fly else 'plan only'}, "
+                f"seeds SeedSequence({args.seed}).spawn({args.runs}), {describe}, {result.wall_s:.1f} s, {failed_runs} failed run(s)"
+            )
+            print(summary_table(result.summary, scene.name, spec.fly))
+            for r in result.rows:
+                if r["status"] != "ok":
+                    print(
+                        f"  failed: {r['algorithm']} run {r['run']} (seed {r['seed']}): {r['error']}"
+                    )
+            if results:
+                print("gates")
+                print(check_table(results))
+            print(
+                f"wrote      {out / jp.name}, {out / cp.name}"
+                + ("" if result.interrupted else ", convergence.png, fitness.png, clearance.png")
+            )
+        if result.interrupted:
+            print(
+                "validate campaign: interrupted; the finished runs are in " + str(out / jp.name),
+                file=sys.stderr,
+            )
+            return EXIT_INTERRUPTED
+        return EXIT_OK if ok else EXIT_FAIL
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def main_entry() -> None:
