@@ -318,15 +318,15 @@ def summary_table(summary: dict, scene_name: str, fly: bool) -> str:
         head += f" {'flyable':>8s} {'max xtrack m':>13s} {'min clear m':>12s}"
     head += " | paper: length fitness iter time"
     lines = [head]
+
+    def col(s, m, w, d):
+        mean, half = s.get(f"mean_{m}", math.nan), s.get(f"ci95_{m}", math.nan)
+        return f"{mean:{w}.{d}f} ± {half:<{d + 3}.{d}f}"
+
     for a, s in summary["algorithms"].items():
-
-        def col(m, w, d):
-            mean, half = s.get(f"mean_{m}", math.nan), s.get(f"ci95_{m}", math.nan)
-            return f"{mean:{w}.{d}f} ± {half:<{d + 3}.{d}f}"
-
         line = (
-            f"{a.upper():9s} {s['ok']:5d} {col('length_m', 9, 1)} {col('cost', 8, 4)} {col('final_iteration', 5, 1)} "
-            f"{col('plan_time_s', 6, 3)} {s.get('mean_nfev', math.nan):6.0f} {100 * s['feasible_rate']:7.0f}%"
+            f"{a.upper():9s} {s['ok']:5d} {col(s, 'length_m', 9, 1)} {col(s, 'cost', 8, 4)} {col(s, 'final_iteration', 5, 1)} "
+            f"{col(s, 'plan_time_s', 6, 3)} {s.get('mean_nfev', math.nan):6.0f} {100 * s['feasible_rate']:7.0f}%"
         )
         if fly:
             line += f" {100 * s.get('flyable_rate', math.nan):7.0f}% {s.get('mean_max_cross_track_m', math.nan):13.3f} {s.get('mean_min_terrain_clearance_m', math.nan):12.2f}"
