@@ -532,16 +532,10 @@ SUMMARY_METRICS = (
 
 def load_campaign_gates(path) -> dict:
     """[campaign] bounds and [baseline] tolerances on summary metrics named "<algorithm|*>.<metric>"."""
-    import tomllib
-    from pathlib import Path
+    from .files import read_toml
 
     file = str(path)
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"gates file not found: {file}; give an existing .toml file") from None
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise InputError(f"{file}: not a readable TOML file ({exc}); fix it") from None
+    data = read_toml(path, "gates file")
     if set(data) - {"campaign", "baseline"}:
         raise InputError(
             f"{file}: unknown table [{sorted(set(data) - {'campaign', 'baseline'})[0]}]; a campaign gates file has [campaign] and [baseline]"
@@ -647,30 +641,17 @@ def evaluate_campaign_gates(summary: dict, gates: dict, baseline: dict | None) -
 
 
 def load_campaign_baseline(path, scene_name: str) -> dict:
-    import json
-    from pathlib import Path
+    from .files import read_json
 
-    file = str(path)
-    try:
-        base = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(
-            f"baseline campaign not found: {file}; give a campaign.json of an earlier campaign"
-        ) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(
-            f"{file}: not a readable campaign ({exc}); give a campaign.json written by validate campaign"
-        ) from None
-    if not isinstance(base, dict) or "summary" not in base or "spec" not in base:
-        raise InputError(
-            f"{file}: not a campaign.json (no 'summary' or 'spec'); give one written by validate campaign"
-        )
-    if not isinstance(base.get("format"), int) or base["format"] > CAMPAIGN_FORMAT:
-        raise InputError(
-            f"{file}: campaign format {base.get('format')!r} is newer than this version reads; regenerate the baseline"
-        )
+    base = read_json(
+        path,
+        "baseline campaign",
+        "validate campaign (its campaign.json)",
+        ("format", "spec", "summary"),
+        CAMPAIGN_FORMAT,
+    )
     if base["spec"].get("scene") != scene_name:
         raise InputError(
-            f"{file}: the baseline campaign is of scene {base['spec'].get('scene')!r}, this one of {scene_name!r}"
+            f"{path}: the baseline campaign is of scene {base['spec'].get('scene')!r}, this one of {scene_name!r}"
         )
     return base

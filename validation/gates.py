@@ -21,10 +21,8 @@ baseline that turns unflyable always fails.
 
 from __future__ import annotations
 
-import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from xml.sax.saxutils import escape, quoteattr
@@ -32,6 +30,7 @@ from xml.sax.saxutils import escape, quoteattr
 from psoba.errors import InputError
 
 from .checks import CheckResult, FlyLimits
+from .files import read_json, read_toml
 from .pipeline import REPORT_FORMAT
 
 # numeric report metrics and which way is better
@@ -97,14 +96,7 @@ def _number(file, where, v):
 def load_gates(path: str | Path) -> Gates:
     """Read and validate a gates file (see the module docstring)."""
     file = str(path)
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"gates file not found: {file}; give an existing .toml file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{file}: cannot be read ({exc}); give a UTF-8 TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
+    data = read_toml(path, "gates file")
     unknown = set(data) - {"limits", "gates", "baseline"}
     if unknown:
         raise InputError(
@@ -184,29 +176,14 @@ def evaluate_gates(report: dict, gates: Gates) -> list[CheckResult]:
 
 
 def load_baseline(path: str | Path, report: dict) -> dict:
-    file = str(path)
-    try:
-        base = json.loads(Path(path).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(
-            f"baseline report not found: {file}; give a report.json of an earlier run"
-        ) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise InputError(
-            f"{file}: not a readable report ({exc}); give a report.json written by validate"
-        ) from None
-    if not isinstance(base, dict) or "format" not in base or "scene" not in base:
-        raise InputError(
-            f"{file}: not a validate report (no 'format' or 'scene'); give a report.json written by validate"
-        )
-    if not isinstance(base["format"], int) or base["format"] > REPORT_FORMAT:
-        raise InputError(
-            f"{file}: report format {base['format']!r} is newer than this version reads ({REPORT_FORMAT}); upgrade, or regenerate the baseline"
-        )
-    name = base.get("scene", {}).get("name")
+    base = read_json(
+        path, "baseline report", "validate (its report.json)", ("format", "scene"), REPORT_FORMAT
+    )
+    name = base["scene"].get("name") if isinstance(base["scene"], dict) else None
     if name != report["scene"]["name"]:
         raise InputError(
-            f"{file}: the baseline is of scene {name!r}, this run of {report['scene']['name']!r}; give a baseline of the same scene"
+            f"{path}: the baseline is of scene {name!r}, this run of {report['scene']['name']!r}; "
+            "give a baseline of the same scene"
         )
     return base
 
