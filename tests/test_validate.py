@@ -273,7 +273,7 @@ def test_bad_baselines(tmp_path, capsys, runs):
     _one_line_exit_2(
         ["--scene", "real_dem", "--out", str(tmp_path / "o"), "--baseline", str(junk)],
         capsys,
-        "not a readable report",
+        "not a readable baseline report",
     )
 
 
