@@ -246,13 +246,15 @@ class CostModel:
         the penalties and the feasibility test reduce them in one pass each.
         """
         sc = self.scene
-        h = sc.terrain.clearance(pts)
         dist = sc.threat_distance(pts)
         depth = np.empty((5, *pts.shape[:-1]))
         req = np.full(pts.shape[:-1], sc.airspace.min_clearance_m)
         if spacing_m is not None:
-            g = sc.terrain.gradient(pts)
-            req += (0.5 * spacing_m)[..., None] * np.hypot(g[..., 0], g[..., 1])
+            ground, slope = sc.terrain.height_and_slope(pts)
+            req += (0.5 * spacing_m)[..., None] * slope
+        else:
+            ground = sc.terrain.height(pts)
+        h = pts[..., 2] - ground
         np.maximum(np.subtract(req, h, out=depth[0]), 0.0, out=depth[0])
         np.maximum(np.subtract(h, sc.airspace.ceiling_agl_m, out=depth[1]), 0.0, out=depth[1])
         depth[2] = sc.building_depth(pts)

@@ -145,6 +145,18 @@ class Terrain:
         #             = h00 + tx(h10−h00) + ty(h01−h00) + tx·ty(h11−h10−h01+h00)
         return c[..., 0] + tx * (c[..., 1] + ty * c[..., 3]) + ty * c[..., 2]
 
+    def height_and_slope(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Height and |∇H| (metres per metre) at points (..., ≥2), from one lookup of the cell.
+
+        With H = c0 + tx·c1 + ty·c2 + tx·ty·c3 in the cell: ∂H/∂x = (c1 + ty·c3)/dx and
+        ∂H/∂y = (c2 + tx·c3)/dy, the same derivatives as :meth:`gradient`.
+        """
+        i, j, tx, ty = self._cell(xy)
+        c = self._coef[j * (self.shape[1] - 1) + i]
+        gx = (c[..., 1] + ty * c[..., 3]) / self.dx_m
+        gy = (c[..., 2] + tx * c[..., 3]) / self.dy_m
+        return c[..., 0] + tx * (c[..., 1] + ty * c[..., 3]) + ty * c[..., 2], np.hypot(gx, gy)
+
     def clearance(self, xyz: np.ndarray) -> np.ndarray:
         """Height above the terrain (metres, negative underground) of points (..., 3): (...)."""
         p = np.asarray(xyz, dtype=np.float64)

@@ -105,3 +105,13 @@ def test_synthetic_terrain_peak_height_and_extent():
     # one spread away along x: exp(-1)
     assert t.height(np.array([[50.0, 30.0]]))[0] == pytest.approx(2.0 + 25.0 * math.exp(-1.0))
     assert t.height(np.array([[0.0, 80.0]]))[0] == pytest.approx(2.0, abs=1e-6)
+
+
+def test_height_and_slope_agree_with_height_and_gradient():
+    rng = np.random.default_rng(9)
+    t = Terrain(rng.uniform(0, 50, (7, 9)), dx_m=3.0, dy_m=4.0)
+    pts = rng.uniform([-2, -2], [26, 26], size=(500, 2))
+    h, s = t.height_and_slope(pts)
+    g = t.gradient(pts)
+    np.testing.assert_allclose(h, t.height(pts), atol=1e-12)
+    np.testing.assert_allclose(s, np.hypot(g[:, 0], g[:, 1]), atol=1e-12)
