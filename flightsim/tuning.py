@@ -29,7 +29,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from .controller import Controller, Gains, Plant
-from .frames import FT, LBF, G, TangentPlane
+from .frames import LBF, G, TangentPlane
 from .vehicle import Quadcopter
 
 
@@ -281,7 +281,6 @@ def main(argv=None) -> None:
         print(f"  model  {name:28s} {fig['overshoot_pct']:5.1f} %  {fig['settling_s']:5.2f} s")
     for name, fig in jsbsim_steps(plant, gains, args.rate).items():
         print(f"  JSBSim {name:28s} {fig['overshoot_pct']:5.1f} %  {fig['settling_s']:5.2f} s")
-    _ = FT
 
 
 if __name__ == "__main__":

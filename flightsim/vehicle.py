@@ -120,7 +120,7 @@ class Quadcopter:
         pm = fdm.get_property_manager()
 
         def node(name):
-            return pm.get_node(name, True) if hasattr(pm, "get_node") else None
+            return pm.get_node(name, True)
 
         self._get = {
             k: node(v).get_double_value

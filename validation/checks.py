@@ -4,10 +4,12 @@ Each check gives its value, its limit, the unit, and where and when the worst ca
 verdict is flyable only if every check passes. Limits come from the scene (clearance, ceiling)
 and the vehicle (manoeuvre, tilt, rates, climb), and every one can be overridden by a gates file.
 
-Clearance near the ends: a start or goal closer to the ground than the minimum clearance (the
-paper's start on the ground) relaxes the requirement to min(d_min, agl_end + horizontal distance
-to that end), the rule the planner's cost uses. The flown track may use up half of the margin:
-its limit is ``flown_clearance_frac`` (0.5) of the planned one, a tracking allowance.
+Clearance: the planned curve runs between the take-off and landing points (scene.Mission), so
+all of it must clear the terrain by d_min. The flown track includes the vertical take-off and
+landing legs of a start or goal lower than that (the paper's start on the ground): there the
+requirement is min(d, agl_end + horizontal distance to that end), and elsewhere d, where
+d = ``flown_clearance_frac`` (0.5) × d_min: the flown track may use up half of the margin, a
+tracking allowance.
 """
 
 from __future__ import annotations
@@ -161,27 +163,29 @@ def plan_checks(scene: Scene, plan: Plan, lim: FlyLimits) -> list[CheckResult]:
     ceiling = scene.airspace.ceiling_agl_m if lim.ceiling_agl_m is None else lim.ceiling_agl_m
     c = plan.curve
     clear = scene.terrain.clearance(c)
-    req = required_clearance(scene, c, d_min)
     out = [
         _min_check(
             "planned terrain clearance",
-            clear - req + d_min,
+            clear,
             d_min,
             "m",
             c,
-            detail="clearance above the terrain (relaxed near a low start or goal)",
+            detail="the plan runs between the take-off and landing points, at d_min or more",
         ),
         _max_check("planned altitude under the ceiling", clear, ceiling, "m AGL", c),
     ]
     out += _obstacle_checks("planned", scene, c, None, lim.obstacle_margin_m)
     # Eqs. 5–7 on the curve at the nodes' resolution (what the planner judged)
-    mp = plan.manoeuvre_points if hasattr(plan, "manoeuvre_points") else None
-    if mp is None:
+    if plan.params.smooth:
         from psoba.bspline import SplineBasis
 
         n = plan.nodes.shape[0]
-        B = SplineBasis.at(n, plan.params.degree, SplineBasis.greville(n, plan.params.degree))
-        mp = B @ plan.nodes if plan.params.smooth else plan.nodes
+        mp = (
+            SplineBasis.at(n, plan.params.degree, SplineBasis.greville(n, plan.params.degree))
+            @ plan.nodes
+        )
+    else:
+        mp = plan.nodes
     out.append(
         _max_check(
             "path pitch (Eq. 6)", np.degrees(pitch_angles(mp)), lim.max_pitch_deg, "deg", mp[1:]

@@ -109,7 +109,7 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def parse_wind(specs: list[str], base):
+def parse_wind(specs: list[str]):
     """A Wind from --wind specs (see --help)."""
     from psoba.scene import Gust, Wind
 
@@ -298,7 +298,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(scene_summary(scene))
             return EXIT_OK
         params = PlanParams(n_nodes=args.nodes, pop=args.pop, iterations=args.iterations)
-        wind = parse_wind(args.wind, scene.wind) if args.wind else None
+        wind = parse_wind(args.wind) if args.wind else None
         from .gates import compare_baseline, evaluate_gates, load_baseline, load_gates, write_junit
         from .pipeline import run
 
@@ -477,7 +477,7 @@ def campaign_main(argv: list[str]) -> int:
 
     scene = load_scene(args.scene)
     PlanParams(n_nodes=args.nodes, pop=args.pop, iterations=args.iterations)  # validate early
-    wind = parse_wind(args.wind, scene.wind) if args.wind else None
+    wind = parse_wind(args.wind) if args.wind else None
     algs = tuple(a.strip().lower() for a in args.algorithms.split(",") if a.strip())
     spec = CampaignSpec(
         args.scene,
