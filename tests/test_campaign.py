@@ -224,3 +224,54 @@ def test_bad_campaign_input(tmp_path, capsys, argv, fragment):
     assert cli.main(["campaign", "--scene", "paper", "--out", str(tmp_path / "o"), *argv]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and fragment in err
+
+
+def test_ctrl_c_keeps_the_finished_rows_as_partial_files(tmp_path, monkeypatch, capsys):
+    from concurrent.futures import Executor, Future
+
+    from validation import campaign
+    from validation.campaign import run_one
+
+    class InterruptedPool(Executor):
+        """Finishes runs 0 and 1; the user presses Ctrl-C while run 2 is waited for."""
+
+        def submit(self, fn, task):
+            f = Future()
+            if task["run"] >= 2:
+                f.set_exception(KeyboardInterrupt())
+            else:
+                f.set_result(fn(task))
+            return f
+
+    monkeypatch.setattr(
+        campaign, "make_executor", lambda workers, scheduler: (InterruptedPool(), lambda: None)
+    )
+    out = tmp_path / "c"
+    code = cli.main(
+        [
+            "campaign",
+            "--scene",
+            "paper",
+            "--algorithms",
+            "ba",
+            "--runs",
+            "4",
+            "--no-fly",
+            "--out",
+            str(out),
+            *SMALL,
+        ]
+    )
+    assert code == 130 and "interrupted" in capsys.readouterr().err
+    assert not (out / "campaign.json").exists() and not (out / "campaign.csv").exists()
+    partial = json.loads((out / "campaign.partial.json").read_text())
+    assert partial["interrupted"] is True
+    assert sorted(r["run"] for r in partial["rows"]) == [0, 1]
+    assert (
+        partial["rows"][0]["cost"]
+        == run_one(
+            CampaignSpec(
+                "paper", ("ba",), runs=4, fly=False, pop=10, iterations=3, nodes=10
+            ).tasks()[0]
+        )["cost"]
+    )

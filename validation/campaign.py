@@ -217,6 +217,16 @@ def execute(
         interrupted = True
         for f in futures:
             f.cancel()
+        # keep every run that had finished, collected or not
+        seen = {(r["algorithm"], r["run"]) for r in rows}
+        for f, t in futures.items():
+            if (
+                f.done()
+                and not f.cancelled()
+                and f.exception() is None
+                and (t["algorithm"], t["run"]) not in seen
+            ):
+                rows.append(f.result())
     rows.sort(key=lambda r: (r["algorithm"], r["run"]))
     return rows, interrupted
 
