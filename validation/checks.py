@@ -90,17 +90,18 @@ def _worst(values: np.ndarray, pts: np.ndarray, times: np.ndarray | None, larges
     return float(values[k]), where, when
 
 
+# the planner's tolerance (psoba.cost): a depth of 1 µm is not a violation
 def _max_check(name, values, limit, unit, pts, times=None, detail="") -> CheckResult:
     v, where, when = _worst(values, pts, times, largest=True)
     return CheckResult(
-        name, bool(v <= limit + 1e-9), v, float(limit), unit, "max", where, when, detail
+        name, bool(v <= limit + 1e-6), v, float(limit), unit, "max", where, when, detail
     )
 
 
 def _min_check(name, values, limit, unit, pts, times=None, detail="") -> CheckResult:
     v, where, when = _worst(values, pts, times, largest=False)
     return CheckResult(
-        name, bool(v >= limit - 1e-9), v, float(limit), unit, "min", where, when, detail
+        name, bool(v >= limit - 1e-6), v, float(limit), unit, "min", where, when, detail
     )
 
 
