@@ -470,14 +470,13 @@ def write_plots(folder, result: CampaignResult) -> list:
         if h.size == 0:
             continue
         it = np.arange(h.shape[1])
-        mean = h.mean(axis=0)
-        lo, hi = np.percentile(h, [25, 75], axis=0)
-        ax.plot(it, mean, label=f"{a.upper()} (mean of {len(h)})", color=colours[a])
+        lo, med, hi = np.percentile(h, [25, 50, 75], axis=0)
+        ax.plot(it, med, label=f"{a.upper()} (median of {len(h)})", color=colours[a])
         ax.fill_between(it, lo, hi, alpha=0.2, color=colours[a])
     ax.set_xlabel("iteration")
     ax.set_ylabel("best fitness so far")
     ax.set_yscale("log")
-    ax.set_title(f"Convergence on {result.spec.scene} (band: interquartile range)")
+    ax.set_title(f"Convergence on {result.spec.scene} (median, band: interquartile range)")
     ax.legend()
     fig.tight_layout()
     p = folder / "convergence.png"
