@@ -23,16 +23,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from psoba.errors import InputError
+from psoba.errors import InputError, require_numbers
 
 from .frames import G, wrap_pi
-
-
-def _positive(obj, names) -> None:
-    for name in names:
-        v = getattr(obj, name)
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-            raise InputError(f"{type(obj).__name__}.{name} = {v!r} must be a positive number")
 
 
 @dataclass(frozen=True)
@@ -53,7 +46,7 @@ class Plant:
     k_yaw: float = 227.14
 
     def __post_init__(self) -> None:
-        _positive(self, [f.name for f in fields(self)])
+        require_numbers(self, [f.name for f in fields(self)], positive=True)
 
     def thrust_n(self, u: float) -> float:
         return (self.thrust_a_n * u + self.thrust_b_n) * u
@@ -99,18 +92,12 @@ class Gains:
     rate_yaw_d: float = 0.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not math.isfinite(v)
-                or v < 0
-            ):
-                raise InputError(f"gain {f.name} = {v!r} must be a finite number ≥ 0")
-        _positive(
+        require_numbers(self, [f.name for f in fields(self)], label="gain")
+        require_numbers(
             self,
             ["pos_p", "pos_z_p", "vel_p", "vel_z_p", "att_p", "att_yaw_p", "rate_p", "rate_yaw_p"],
+            positive=True,
+            label="gain",
         )
 
 
@@ -132,7 +119,9 @@ class Limits:
     yaw_authority: float = 0.15  # largest share of throttle the yaw loop may use
 
     def __post_init__(self) -> None:
-        _positive(self, [f.name for f in fields(self) if f.name != "idle_throttle"])
+        require_numbers(
+            self, [f.name for f in fields(self) if f.name != "idle_throttle"], positive=True
+        )
         if not 0 <= self.idle_throttle < 0.5:
             raise InputError(f"idle_throttle = {self.idle_throttle!r} must be in [0, 0.5)")
         if not 0 < self.tilt_max_rad < math.radians(80):

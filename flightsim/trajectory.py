@@ -21,7 +21,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from psoba.errors import InputError
+from psoba.errors import InputError, require_numbers
 
 
 @dataclass(frozen=True)
@@ -37,15 +37,7 @@ class SpeedLimits:
     jerk_window_s: float = 1.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if (
-                isinstance(v, bool)
-                or not isinstance(v, int | float)
-                or not math.isfinite(v)
-                or v <= 0
-            ):
-                raise InputError(f"speed limit {f.name} = {v!r} must be a positive number")
+        require_numbers(self, [f.name for f in fields(self)], positive=True, label="speed limit")
 
 
 @dataclass(frozen=True, eq=False)

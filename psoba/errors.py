@@ -21,3 +21,23 @@ class SceneError(InputError):
 
 class DemError(InputError):
     """A digital elevation model that cannot be read, or not as asked."""
+
+
+def require_numbers(obj, names, *, positive: bool = False, label: str = "") -> None:
+    """Raise InputError unless every named field of ``obj`` is a finite number, > 0 if ``positive``
+    else ≥ 0. Booleans are not numbers here."""
+    import math
+
+    for name in names:
+        v = getattr(obj, name)
+        ok = (
+            not isinstance(v, bool)
+            and isinstance(v, int | float)
+            and math.isfinite(v)
+            and (v > 0 if positive else v >= 0)
+        )
+        if not ok:
+            what = f"{label} {name}" if label else f"{type(obj).__name__}.{name}"
+            raise InputError(
+                f"{what} = {v!r} must be a {'positive' if positive else 'finite'} number{'' if positive else ' ≥ 0'}"
+            )

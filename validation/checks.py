@@ -22,7 +22,7 @@ import numpy as np
 from flightsim.sim import ExitStatus, FlightLog
 from flightsim.trajectory import cross_track
 from psoba.cost import pitch_angles, segment_lengths, turn_angles
-from psoba.errors import InputError
+from psoba.errors import require_numbers
 from psoba.planner import Plan
 from psoba.scene import Scene
 
@@ -71,12 +71,13 @@ class FlyLimits:
     goal_tolerance_m: float = 2.0
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if v is None and f.name in ("min_clearance_m", "ceiling_agl_m"):
-                continue
-            if isinstance(v, bool) or not isinstance(v, int | float) or math.isnan(v) or v < 0:
-                raise InputError(f"limit {f.name} = {v!r} must be a number ≥ 0")
+        optional = ("min_clearance_m", "ceiling_agl_m")
+        names = [
+            f.name
+            for f in fields(self)
+            if not (f.name in optional and getattr(self, f.name) is None)
+        ]
+        require_numbers(self, names, label="limit")
 
     @staticmethod
     def names() -> list[str]:
