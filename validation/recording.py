@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import os
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -74,7 +75,7 @@ def write_recording(path: Path, o: Outcome) -> Path:
     sc, p, log = o.scene, o.plan, o.log
     rec = rr.RecordingStream(APP_ID, recording_id=f"{sc.name}-{o.algorithm}-{o.seed}")
     alg = o.algorithm
-    limits = o.report["limits"]
+    limits = asdict(o.limits)
     d_min = sc.airspace.min_clearance_m
     ceiling = sc.airspace.ceiling_agl_m
     blueprint = rrb.Blueprint(
