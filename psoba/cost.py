@@ -287,9 +287,10 @@ class CostModel:
         if len(sc_f := self.scene.threat_factors):
             rho = np.maximum(self.scene.threat_radii, self.ell)
             dist = sp["threat_distance"]  # (pop, S, K)
-            collision = collision + np.sum(
-                sc_f * np.mean(rho / np.maximum(dist, rho), axis=-2), axis=-1
-            )
+            for k in range(len(sc_f)):  # per threat: a contiguous mean instead of a strided one
+                collision = collision + sc_f[k] * np.mean(
+                    rho[k] / np.maximum(dist[..., k], rho[k]), axis=-1
+                )
         mp = self.manoeuvre_points(paths)
         phi = turn_angles(mp)
         theta = pitch_angles(mp)

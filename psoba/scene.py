@@ -235,7 +235,12 @@ class Scene:
         if not self.threats:
             return np.zeros(p.shape[:-1])
         dist = self.threat_distance(p) if distance is None else distance
-        return np.maximum(self.threat_radii - dist, 0.0).max(axis=-1)
+        # an elementwise maximum over the few threats: a reduction along a short trailing axis
+        # is the slowest way NumPy has to do it (same result)
+        out = np.zeros(dist.shape[:-1])
+        for k, r in enumerate(self.threat_radii):
+            np.maximum(out, r - dist[..., k], out=out)
+        return out
 
     @property
     def threat_factors(self) -> np.ndarray:
