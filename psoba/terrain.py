@@ -131,8 +131,9 @@ class Terrain:
     def _cell(self, xy: np.ndarray):
         p = np.asarray(xy, dtype=np.float64)
         ny, nx = self.shape
-        fx = np.clip((p[..., 0] - self.x0_m) / self.dx_m, 0.0, nx - 1.0)
-        fy = np.clip((p[..., 1] - self.y0_m) / self.dy_m, 0.0, ny - 1.0)
+        # minimum(maximum()) is np.clip without its slow dispatch (the hot path of the cost)
+        fx = np.minimum(np.maximum((p[..., 0] - self.x0_m) / self.dx_m, 0.0), nx - 1.0)
+        fy = np.minimum(np.maximum((p[..., 1] - self.y0_m) / self.dy_m, 0.0), ny - 1.0)
         i = np.minimum(fx.astype(np.intp), nx - 2)
         j = np.minimum(fy.astype(np.intp), ny - 2)
         return i, j, fx - i, fy - j
@@ -153,9 +154,10 @@ class Terrain:
         """
         i, j, tx, ty = self._cell(xy)
         c = self._coef[j * (self.shape[1] - 1) + i]
-        gx = (c[..., 1] + ty * c[..., 3]) / self.dx_m
-        gy = (c[..., 2] + tx * c[..., 3]) / self.dy_m
-        return c[..., 0] + tx * (c[..., 1] + ty * c[..., 3]) + ty * c[..., 2], np.hypot(gx, gy)
+        c3 = c[..., 3]
+        a = c[..., 1] + ty * c3  # ∂H/∂tx, shared by the height and the slope
+        h = c[..., 0] + tx * a + ty * c[..., 2]
+        return h, np.hypot(a / self.dx_m, (c[..., 2] + tx * c3) / self.dy_m)
 
     def clearance(self, xyz: np.ndarray) -> np.ndarray:
         """Height above the terrain (metres, negative underground) of points (..., 3): (...)."""
