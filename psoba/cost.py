@@ -246,7 +246,7 @@ class CostModel:
         the penalties and the feasibility test reduce them in one pass each.
         """
         sc = self.scene
-        dist = sc.threat_distance(pts)
+        dist = sc.threat_distances(pts)
         depth = np.empty((5, *pts.shape[:-1]))
         req = np.full(pts.shape[:-1], sc.airspace.min_clearance_m)
         if spacing_m is not None:
@@ -286,10 +286,10 @@ class CostModel:
         collision = M * (P[2] + P[3] + P[4])
         if len(sc_f := self.scene.threat_factors):
             rho = np.maximum(self.scene.threat_radii, self.ell)
-            dist = sp["threat_distance"]  # (pop, S, K)
+            dist = sp["threat_distance"]  # K arrays (pop, S)
             for k in range(len(sc_f)):  # per threat: a contiguous mean instead of a strided one
                 collision = collision + sc_f[k] * np.mean(
-                    rho[k] / np.maximum(dist[..., k], rho[k]), axis=-1
+                    rho[k] / np.maximum(dist[k], rho[k]), axis=-1
                 )
         mp = self.manoeuvre_points(paths)
         phi = turn_angles(mp)

@@ -218,28 +218,34 @@ class Scene:
             out[near] = np.maximum(out[near], depth)
         return out
 
-    def threat_distance(self, xyz: np.ndarray) -> np.ndarray:
-        """(..., K) distance in metres from each point to each of the K threat sources."""
+    def threat_distances(self, xyz: np.ndarray) -> list[np.ndarray]:
+        """Distance in metres from points (..., 3) to each threat source: K arrays (...)."""
         p = np.asarray(xyz, dtype=np.float64)
-        out = np.empty((*p.shape[:-1], len(self.threats)))
-        for k, t in enumerate(self.threats):
+        out = []
+        for t in self.threats:
             cx, cy, cz = t.center_m
-            out[..., k] = np.sqrt(
-                (p[..., 0] - cx) ** 2 + (p[..., 1] - cy) ** 2 + (p[..., 2] - cz) ** 2
+            out.append(
+                np.sqrt((p[..., 0] - cx) ** 2 + (p[..., 1] - cy) ** 2 + (p[..., 2] - cz) ** 2)
             )
         return out
 
-    def threat_depth(self, xyz: np.ndarray, distance: np.ndarray | None = None) -> np.ndarray:
-        """(...) metres inside the deepest threat radius (``distance``: a precomputed threat_distance)."""
+    def threat_distance(self, xyz: np.ndarray) -> np.ndarray:
+        """(..., K) distance in metres from each point to each of the K threat sources."""
+        p = np.asarray(xyz, dtype=np.float64)
+        d = self.threat_distances(p)
+        return np.stack(d, axis=-1) if d else np.empty((*p.shape[:-1], 0))
+
+    def threat_depth(self, xyz: np.ndarray, distance: list[np.ndarray] | None = None) -> np.ndarray:
+        """(...) metres inside the deepest threat radius (``distance``: precomputed threat_distances)."""
         p = np.asarray(xyz, dtype=np.float64)
         if not self.threats:
             return np.zeros(p.shape[:-1])
-        dist = self.threat_distance(p) if distance is None else distance
+        dist = self.threat_distances(p) if distance is None else distance
         # an elementwise maximum over the few threats: a reduction along a short trailing axis
         # is the slowest way NumPy has to do it (same result)
-        out = np.zeros(dist.shape[:-1])
-        for k, r in enumerate(self.threat_radii):
-            np.maximum(out, r - dist[..., k], out=out)
+        out = np.zeros(p.shape[:-1])
+        for d, r in zip(dist, self.threat_radii, strict=True):
+            np.maximum(out, r - d, out=out)
         return out
 
     @property
