@@ -131,9 +131,8 @@ class Terrain:
     def _cell(self, xy: np.ndarray):
         p = np.asarray(xy, dtype=np.float64)
         ny, nx = self.shape
-        # minimum(maximum()) is np.clip without its slow dispatch (the hot path of the cost)
-        fx = np.minimum(np.maximum((p[..., 0] - self.x0_m) / self.dx_m, 0.0), nx - 1.0)
-        fy = np.minimum(np.maximum((p[..., 1] - self.y0_m) / self.dy_m, 0.0), ny - 1.0)
+        fx = np.clip((p[..., 0] - self.x0_m) / self.dx_m, 0.0, nx - 1.0)
+        fy = np.clip((p[..., 1] - self.y0_m) / self.dy_m, 0.0, ny - 1.0)
         i = np.minimum(fx.astype(np.intp), nx - 2)
         j = np.minimum(fy.astype(np.intp), ny - 2)
         return i, j, fx - i, fy - j
