@@ -53,6 +53,14 @@ def _finite(v) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
 
 
+def _check_swarm(p) -> None:
+    """The PSO coefficients shared by PSO and PSOBA: w, c1, c2 ≥ 0 and v_max in (0, 1]."""
+    for name in ("w", "c1", "c2"):
+        v = getattr(p, name)
+        _check(_finite(v) and v >= 0, f"PSO {name} = {v!r} must be a number ≥ 0")
+    _check(_finite(p.v_max) and 0 < p.v_max <= 1, f"v_max = {p.v_max!r} must be in (0, 1]")
+
+
 @dataclass(frozen=True)
 class BAParams:
     """Bat algorithm. Paper Table 2: population 100, r0 = 0.3, A0 = 0.97; α = γ = 0.9.
@@ -130,12 +138,7 @@ class PSOParams:
             isinstance(self.pop, int) and not isinstance(self.pop, bool) and self.pop >= 4,
             f"population {self.pop!r} is too small; give a population of at least 4 (the paper uses 100)",
         )
-        for name in ("w", "c1", "c2"):
-            v = getattr(self, name)
-            _check(_finite(v) and v >= 0, f"PSO {name} = {v!r} must be a number ≥ 0")
-        _check(
-            _finite(self.v_max) and 0 < self.v_max <= 1, f"v_max = {self.v_max!r} must be in (0, 1]"
-        )
+        _check_swarm(self)
 
 
 @dataclass(frozen=True)
@@ -149,12 +152,7 @@ class PSOBAParams(BAParams):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        for name in ("w", "c1", "c2"):
-            v = getattr(self, name)
-            _check(_finite(v) and v >= 0, f"PSO {name} = {v!r} must be a number ≥ 0")
-        _check(
-            _finite(self.v_max) and 0 < self.v_max <= 1, f"v_max = {self.v_max!r} must be in (0, 1]"
-        )
+        _check_swarm(self)
 
 
 # ====================================================================== states
