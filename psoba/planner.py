@@ -82,9 +82,9 @@ def _require_whole(value, name: str, low: int, high: int, hint: str) -> None:
     try:
         require_int(value, name, low)
     except InputError:
-        raise InputError(message) from None
+        value = math.inf
     if value > high:
-        raise InputError(message)
+        raise InputError(message) from None
 
 
 @dataclass(frozen=True)
@@ -311,6 +311,17 @@ class Plan:
     violation_history: np.ndarray | None = None
 
 
+def _seeded(x0: np.ndarray, enc: Encoding, warm: np.ndarray | None) -> np.ndarray:
+    """The initial population ``x0`` with its first member the warm start's nodes, if any."""
+    if warm is None:
+        return x0
+    warm = np.asarray(warm, dtype=float)
+    if warm.shape != (enc.n_nodes + 2, 3):
+        raise InputError(f"warm_start has shape {warm.shape}, not the ({enc.n_nodes + 2}, 3) nodes")
+    x0[0] = enc.encode(warm[None])[0]
+    return x0
+
+
 def _floats(terms: dict[str, np.ndarray]) -> dict[str, float]:
     return {
         k: (bool(v) if k in ("feasible", "manoeuvre_ok") else float(v)) for k, v in terms.items()
@@ -323,6 +334,7 @@ def plan(
     params: PlanParams | None = None,
     rng: np.random.Generator | int | None = None,
     callback=None,
+    warm_start: np.ndarray | None = None,
 ) -> Plan:
     """Plan a path from the scene's start to its goal.
 
@@ -332,6 +344,7 @@ def plan(
         params: :class:`PlanParams` (defaults: the paper's).
         rng: a Generator or a seed.
         callback: passed to the optimiser, called as callback(iteration, best_so_far).
+        warm_start: (n+2, 3) nodes of an earlier plan: the initial population's first member.
     """
     params = params or PlanParams()
     n_nodes, nodes_note = node_count(scene, params)
@@ -360,6 +373,7 @@ def plan(
 
     hard = params.constraints == "hard"
     objective = model.evaluate if hard else model
+    limits = {"max_pitch_deg": params.cost.max_pitch_deg, "max_turn_deg": params.cost.max_turn_deg}
     res = minimize(
         lambda x: objective(enc.decode(x)),
         enc.dim,
@@ -369,13 +383,7 @@ def plan(
         max_evaluations=params.max_evaluations,
         rng=gen,
         callback=callback,
-        init=lambda g, pop: random_paths(
-            enc,
-            g,
-            pop,
-            max_pitch_deg=params.cost.max_pitch_deg,
-            max_turn_deg=params.cost.max_turn_deg,
-        ),
+        init=lambda g, pop: _seeded(random_paths(enc, g, pop, **limits), enc, warm_start),
     )
     nodes = enc.decode(res.x)
     cost = res.fun
@@ -430,21 +438,13 @@ def plan(
         length_m=float(arc_length(curve)),
         max_turn_deg=cm.max_turn_deg,
         max_pitch_deg=cm.max_pitch_deg,
-        plan_time_s=res.time_s,
-        iterations=res.nit,
-        final_iteration=res.final_iteration,
-        nfev=res.nfev,
-        history=res.history,
-        message=msg,
-        nodes_note=nodes_note,
-        nfev_history=res.nfev_history,
-        violation=after.total,
-        violation_terms=dict(after.terms),
-        breaches=after.breaches,
-        violation_before=before.total,
+        plan_time_s=res.time_s, iterations=res.nit, final_iteration=res.final_iteration,
+        nfev=res.nfev, history=res.history, message=msg, nodes_note=nodes_note,
+        nfev_history=res.nfev_history, violation=after.total, violation_terms=dict(after.terms),
+        breaches=after.breaches, violation_before=before.total,
         repaired=fixed is not None and fixed.repaired,
         repair_nfev=0 if fixed is None else fixed.nfev,
         repair_time_s=0.0 if fixed is None else fixed.time_s,
         repair_message="" if fixed is None else fixed.message,
         violation_history=res.violation_history,
-    )
+    )  # fmt: skip

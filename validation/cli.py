@@ -125,6 +125,25 @@ def check_outputs(args, scene_name: str, out: Path) -> None:
         check_output_file(Path(args.junit), "--junit", {out / n: f"its {n}" for n in names})
 
 
+def replan_run(args, scene, params, wind, limits, load, sensors, bars):
+    """The run (validation.replan: with up to --replan K replans), or with
+    --replay-dispersion K the replay of a dispersed flight of the first plan."""
+    from .pipeline import run
+    from .replan import replanned
+
+    progress = bars.plan(params.iterations if args.evaluations is None else None)
+    if args.replay_dispersion is not None:
+        return dispersions.runner(args, run)(
+            scene, args.algorithm, args.seed, params, wind, limits, plan_progress=progress,
+            flight_progress=bars.fly(), vehicle=load, sensors=sensors,
+        )  # fmt: skip
+    return replanned(
+        scene, args.algorithm, args.seed, params, wind, limits, replan=args.replan,
+        vehicle=load, sensors=sensors, disperse=lambda o: dispersions.disperse(args, scene, o),
+        plan_progress=progress, flight_progress=bars.fly(),
+    )  # fmt: skip
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit status."""
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -148,7 +167,8 @@ def _command(argv: list[str]) -> int:
         from psoba.planner import PlanParams, node_count
         from psoba.scene import load_scene
 
-        from .pipeline import run, scene_sensors
+        from . import replan
+        from .pipeline import scene_sensors
 
         scene = load_scene(args.scene)
         try:  # the sensors flown: --sensors, the scene's or standard; an unknown name is refused
@@ -189,20 +209,8 @@ def _command(argv: list[str]) -> int:
         if not args.quiet:
             print(scene_summary(scene, wind, sensors))
         bars = _Bars(not args.quiet)
-        outcome = dispersions.runner(args, run)(  # run, or the replay of a dispersed flight
-            scene,
-            args.algorithm,
-            args.seed,
-            params,
-            wind,
-            limits,
-            plan_progress=bars.plan(params.iterations if args.evaluations is None else None),
-            flight_progress=bars.fly(),
-            vehicle=load,
-            sensors=sensors,
-        )
+        outcome = replan_run(args, scene, params, wind, limits, load, sensors, bars)
         bars.close()
-        outcome = dispersions.disperse(args, scene, outcome)  # --dispersions N: its robustness
         report = outcome.report
         report["provenance"].update(command_line(argv))  # the arguments as given
         gate_results = evaluate_gates(report, gates) if gates else []
@@ -212,7 +220,7 @@ def _command(argv: list[str]) -> int:
             )
         report["gates"] = [g.as_dict() for g in gate_results]
         ok = outcome.verdict == "flyable" and all(g.passed for g in gate_results)
-        ok = ok and dispersions.dispersions_ok(outcome)
+        ok = ok and dispersions.dispersions_ok(outcome) and replan.ok(outcome)
         report["exit_code"] = EXIT_OK if ok else EXIT_FAIL
         # ------------------------------------------------------------ write, then move into place
         staged = []
@@ -260,6 +268,9 @@ def _command(argv: list[str]) -> int:
             if gate_results:
                 print("gates")
                 print(check_table(gate_results) + dispersions.gate_notes(gate_results))
+            if replan.words(outcome):
+                print("attempts")
+                print(replan.words(outcome))
             print(verdict_line(outcome.verdict, outcome.checks, ok))
             print(
                 f"wrote      {out / 'report.json'}"

@@ -29,6 +29,7 @@ FLAG_RANGES: dict[str, tuple[int, int, str]] = {
     "--runs": (1, 10_000, "at least one run per algorithm and at most {high}"),
     "--dispersions": (1, 10_000, "at least one dispersed flight and at most {high}"),
     "--replay-dispersion": (0, 9_999, "a flight of the run's --dispersions N, 0 to N-1"),
+    "--replan": (0, 20, "0 (no replanning) to {high} replans"),
 }
 
 
@@ -137,12 +138,26 @@ def _parser() -> argparse.ArgumentParser:
         help="hard (default): feasibility rules, obstacles kept 1 m away, repair of what still "
         "breaks a limit; soft: the paper's graded penalties",
     )
+    add_replan(p)
     p.add_argument(
         "--describe", action="store_true", help="only describe the scene; plan and fly nothing"
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     dispersions.add_arguments(p)  # --dispersions, --replay-dispersion, --workers, --scheduler
     return p
+
+
+def add_replan(p) -> None:
+    """``--replan K``, for ``validate`` and ``validate campaign``."""
+    p.add_argument(
+        "--replan",
+        type=whole_arg("--replan"),
+        default=3,
+        metavar="K",
+        help="when the flight (or a dispersed one) fails a check the plan can act on, change the "
+        "plan's margins, limits, speed or weights and plan again from the best, up to K times "
+        "(default 3; 0: off)",
+    )
 
 
 def parse_wind(specs: list[str]):

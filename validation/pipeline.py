@@ -95,6 +95,8 @@ class Outcome:
     # flight, which one it is and its conditions (report.json's "dispersion")
     robustness: Any = None
     dispersion: dict[str, Any] | None = None
+    # the plans flown when replanning (validation.replan.Attempt): report.json's "attempts"
+    attempts: tuple = ()
 
     @property
     def report(self) -> dict[str, Any]:
@@ -407,6 +409,7 @@ def build_report(o: Outcome) -> dict[str, Any]:
         "timings_s": {k: _num(v) for k, v in o.timings_s.items()},
         "provenance": provenance(o),  # hashes, gains, seeds, the command (dossier_provenance)
     }
+    out["attempts"] = [_json(a.entry) for a in o.attempts]  # validation.replan
     if o.dispersion is not None:
         out["dispersion"] = o.dispersion
     if o.robustness is not None:

@@ -1,0 +1,184 @@
+"""Replanning from the flight's verdict: ``validate --replan K`` (docs/model.md, "Replanning").
+
+    outcome = replanned(scene, algorithm, seed, params, wind, limits, replan=3, …)
+    outcome.attempts          # one Attempt per plan flown; report.json's "attempts"
+
+Attempt 0 is the run without replanning (the same plan, flight and report as
+``validation.pipeline.run``). When its flight, nominal or (with ``disperse``) dispersed, fails a
+check the plan can act on (``replan_changes.ACTIONABLE``), each such failure becomes a change
+with a reason (``replan_changes.change``), and the planner starts again from the previous best
+(``psoba.planner.plan(warm_start=…)``) with the seed :func:`attempt_seed` derives from the run's
+seed and the attempt's index; the flight keeps the run's seed (the same weather). This goes on
+for up to ``replan`` more attempts. The outcome is the first flyable attempt's, or, when none
+is, the last one's, with every attempt's reason. A failure the plan cannot act on (the
+navigation, a goal not reached without a failed limit) or a limit no path can meet ends it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from psoba.planner import Plan, PlanParams, plan
+
+from .replan_changes import Setup, change, failures_of
+
+DEFAULT_REPLAN = 3
+
+
+def attempt_seed(seed: int, k: int) -> int:
+    """The planner's seed of attempt ``k``: the run's seed for 0, else one drawn from both."""
+    if k == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(k)]).generate_state(1)[0])
+
+
+@dataclass(frozen=True, eq=False)
+class Attempt:
+    """One plan flown: its Plan (for the recording) and its report entry (``entry``)."""
+
+    plan: Plan
+    entry: dict[str, Any]
+
+
+def flyable(o) -> bool:
+    """Flyable nominally, and no dispersed flight failed a check the plan can act on."""
+    return o.verdict == "flyable" and not failures_of(o)
+
+
+def _entry(k, seed, o, setup, changes, failures) -> dict:
+    p = o.plan
+    rb = o.robustness.block if o.robustness is not None else None
+    return {
+        "index": k,
+        "seed": seed,
+        "flight_seed": o.seed,
+        "changes": changes,
+        "setup": setup.metrics(),
+        "plan": {
+            "cost": p.cost,
+            "length_m": p.length_m,
+            "feasible": p.feasible,
+            "manoeuvre_ok": p.manoeuvre_ok,
+            "max_pitch_deg": p.max_pitch_deg,
+            "max_turn_deg": p.max_turn_deg,
+            "violation": p.violation,
+        },
+        "verdict": o.verdict,
+        "robustness": None
+        if rb is None
+        else {"n": rb["n"], "flyable": rb["flyable"], "failures": rb["failures"]},
+        "failed": [c.id for c in o.checks if not c.passed],
+        "actionable": [f.as_dict() for f in failures],
+        "flyable": flyable(o),
+        "outcome": "",
+        "limit": None,
+        "chosen": False,
+    }
+
+
+def replanned(
+    scene,
+    algorithm,
+    seed,
+    params: PlanParams | None,
+    wind=None,
+    limits=None,
+    *,
+    replan: int = DEFAULT_REPLAN,
+    vehicle=None,
+    sensors=None,
+    disperse=None,
+    plan_progress=None,
+    flight_progress=None,
+):
+    """Plan, fly and judge with up to ``replan`` replans (module docstring); ``disperse``: a
+    function of an Outcome giving it with its dispersed flights' robustness (or None)."""
+    from flightsim.trajectory import SpeedLimits
+
+    from .pipeline import judge
+
+    params = params or PlanParams()
+    setup = Setup(scene, params, float(scene.mission.cruise_speed_mps))
+    attempts: list[Attempt] = []
+    outcomes = []
+    history: list[dict] = []
+    changes: list[dict] = []
+    prev = None
+    for k in range(replan + 1):
+        s = attempt_seed(seed, k)
+        t = time.perf_counter()
+        warm = None if prev is None else prev.plan.nodes
+        p = plan(
+            setup.scene,
+            algorithm,
+            setup.params,
+            rng=s,
+            callback=plan_progress if k == 0 else None,
+            warm_start=warm,
+        )
+        plan_s = time.perf_counter() - t
+        speed = None if k == 0 else SpeedLimits(cruise_mps=setup.cruise_mps)
+        o = judge(scene, p, seed, wind, limits, speed, None, flight_progress, vehicle, sensors)
+        o.timings_s["plan"] = plan_s
+        if disperse is not None:
+            o = disperse(o)
+        fails = failures_of(o)
+        e = _entry(k, s, o, setup, changes, fails)
+        attempts.append(Attempt(p, e))
+        outcomes.append(o)
+        if e["flyable"]:
+            e["outcome"] = "flyable"
+            break
+        if changes and not p.feasible and any(c["kind"] != "reseed" for c in changes):
+            e["limit"] = (
+                "no path the planner found keeps the tightened limits: "
+                + "; ".join(str(b) for b in p.breaches or p.violations)
+                + " (after "
+                + ", ".join(f"{c['kind']} {c['old']} → {c['new']}" for c in changes)
+                + ")"
+            )
+        if not fails:
+            failed = ", ".join(e["failed"])
+            e["outcome"] = f"not replanned: {failed} failed, which the plan cannot act on"
+            break
+        if k == replan:
+            e["outcome"] = f"out of attempts: {', '.join(f.check for f in fails)} still failed"
+            break
+        history += changes
+        setup, changes, limit = change(setup, fails, history, o)
+        if limit is not None:
+            e["limit"] = limit
+            e["outcome"] = f"not replanned: a limit no path can meet: {limit}"
+            break
+        e["outcome"] = "replanned: " + "; ".join(c["reason"] for c in changes)
+        prev = Attempt(p, e)
+    chosen = next((i for i, a in enumerate(attempts) if a.entry["flyable"]), len(attempts) - 1)
+    attempts[chosen].entry["chosen"] = True
+    return replace(outcomes[chosen], attempts=tuple(attempts))
+
+
+def ok(o) -> bool:
+    """The run's outcome is flyable (with its dispersed flights, when there were any)."""
+    return (
+        not o.attempts
+        or o.attempts[-1].entry["flyable"]
+        or any(a.entry["chosen"] and a.entry["flyable"] for a in o.attempts)
+    )
+
+
+def words(o) -> str:
+    """Each attempt in a line, for people (nothing for a run of one flyable attempt)."""
+    if len(o.attempts) <= 1 and (not o.attempts or o.attempts[0].entry["flyable"]):
+        return ""
+    lines = []
+    for a in o.attempts:
+        e = a.entry
+        mark = " (the outcome)" if e["chosen"] else ""
+        lines.append(
+            f"attempt {e['index']}  seed {e['seed']}: {e['verdict']}{mark}; {e['outcome']}"
+        )
+    return "\n".join(lines)
