@@ -26,7 +26,7 @@ from psoba.optim import ALGORITHMS
 
 from .campaign.outputs import PLOTS
 from .cli import EXIT_FAIL, EXIT_OK
-from .cli_args import Parser, UsageError, parse_wind, seed_arg, whole_arg
+from .cli_args import Parser, UsageError, add_replan, parse_wind, seed_arg, whole_arg
 from .cli_text import check_table, describe_wind
 from .files import check_name, check_output_folder, stage_name, staging
 from .process import Interrupted, deferred_signals, interrupt_status, interrupt_words
@@ -107,6 +107,7 @@ def campaign_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--constraints", default="hard", choices=("soft", "hard"), help="as for validate"
     )
+    add_replan(p)  # --replan K, as for validate (the paper's Tables: --constraints soft --replan 0)
     p.add_argument(
         "--gates",
         metavar="FILE",
@@ -215,6 +216,7 @@ def campaign_main(argv: list[str]) -> int:
         dispersions=args.dispersions,
         sensors=args.sensors,
         constraints=args.constraints,
+        replan=args.replan if args.fly else 0,
     )
     gates = campaign.load_campaign_gates(args.gates) if args.gates else None
     baseline = campaign.load_campaign_baseline(args.baseline, args.scene) if args.baseline else None

@@ -91,6 +91,8 @@ DIRECTIONS: dict[str, str] = {
     "*.feasible_rate": HIGHER,
     "*.manoeuvre_ok_rate": HIGHER,
     "*.flyable_rate": HIGHER,
+    "*.flyable_first_rate": HIGHER,
+    "*.attempts": LOWER,
 }
 
 # the numeric metrics of report.json a gates file may name

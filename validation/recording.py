@@ -33,6 +33,7 @@ import numpy as np
 from flightsim.trajectory import cross_track
 
 from .pipeline import Outcome
+from .recording_attempts import write_attempts
 from .recording_dispersions import dispersion_views, write_dispersions
 from .recording_events import log_violations, violation_views
 from .recording_nav import has_navigation, navigation_views, write_navigation
@@ -363,6 +364,7 @@ def write_recording(path: Path, o: Outcome) -> Path:
                 write_navigation(rec, log, size)
         log_violations(rec, o)  # markers, text entries, named moments (recording_events)
         write_dispersions(rec, o)  # flight/dispersions/…: every dispersed track, the worst
+        write_attempts(rec, o)  # world/attempts/K/…: the earlier plans of a replanned run
         rec.flush()
         rec.disconnect()
         os.replace(tmp, path)

@@ -33,6 +33,7 @@ CSV_COLUMNS = (
     "iterations",
     "exit_status",
     "failed_checks",
+    "replan_outcome",
     "plan_message",
     "wall_s",
     "error",

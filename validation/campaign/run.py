@@ -68,6 +68,7 @@ class CampaignSpec:
     dispersions: int = 0  # dispersed flights per plan (validation.dispersions), 0: none
     sensors: str | None = None  # a sensor profile (flightsim.sensors) flown, or None: the scene's
     constraints: str = "soft"  # or "hard" (psoba.planner.PlanParams; the command's default)
+    replan: int = 0  # replans of a flown plan that fails (validation.replan); the command's: 3
 
     def __post_init__(self) -> None:
         if not _whole(self.runs, 1):
@@ -83,6 +84,8 @@ class CampaignSpec:
             raise InputError(f"seed {self.seed!r} must be a whole number ≥ 0")
         if self.constraints not in ("soft", "hard"):
             raise InputError(f"--constraints {self.constraints!r}: choose soft or hard")
+        if not _whole(self.replan, 0) or self.replan > 20:
+            raise InputError(f"--replan {self.replan!r}: give 0 (no replanning) to 20 replans")
         if self.budget not in BUDGETS:
             raise InputError(f"--budget {self.budget!r}: choose {' or '.join(BUDGETS)}")
         if self.evaluations is not None:
@@ -125,6 +128,7 @@ class CampaignSpec:
                 "dispersions": self.dispersions,
                 "sensors": self.sensors,
                 "constraints": self.constraints,
+                "replan": self.replan,
             }
             for k in range(self.runs)
             for a in self.algorithms
@@ -134,18 +138,23 @@ class CampaignSpec:
 _SCENES: dict[str, Any] = {}
 
 
-def _flown(sc, p, task: dict) -> dict:
-    """The row's fields of a judged plan: flown if it is feasible, its failed checks either way."""
+def _flown(sc, params, task: dict):
+    """The row's fields of a judged plan (flown if it is feasible, replanned up to
+    ``task["replan"]`` times when it fails: validation.replan) and the plan they are of."""
     from ..dispersions_run import campaign_fields
-    from ..pipeline import judge
+    from ..replan import replanned
 
-    o = judge(sc, p, task["seed"], task["wind"], sensors=task.get("sensors"))
+    o = replanned(sc, task["algorithm"], task["seed"], params, task["wind"],
+                  replan=task.get("replan", 0), sensors=task.get("sensors"))  # fmt: skip
     fl = o.report["flight"] or {}
     n = task.get("dispersions")  # the plan flown N more times under drawn conditions
     extra = campaign_fields(sc, o, n, task["seed"]) if n else {}
-    return dict(
+    return o.plan, dict(
         **extra,
         flyable=o.verdict == "flyable",
+        flyable_first=o.attempts[0].entry["verdict"] == "flyable",
+        attempts=len(o.attempts),
+        replan_outcome=" | ".join(a.entry["outcome"] for a in o.attempts),
         max_cross_track_m=fl.get("max_cross_track_m"),
         min_terrain_clearance_m=fl.get("min_terrain_clearance_m"),
         min_obstacle_clearance_m=fl.get("min_obstacle_clearance_m"),
@@ -196,8 +205,12 @@ def run_one(task: dict) -> dict:
             max_evaluations=task.get("max_evaluations"),
             constraints=task.get("constraints", "soft"),
         )
-        p = plan(sc, task["algorithm"], params, rng=task["seed"])
-        row.update(_flown(sc, p, task) if task["fly"] else _planned(sc, p))
+        if task["fly"]:
+            p, fields = _flown(sc, params, task)
+        else:
+            p = plan(sc, task["algorithm"], params, rng=task["seed"])
+            fields = _planned(sc, p)
+        row.update(fields)
         row.update(
             status="ok",
             error="",

@@ -1,7 +1,8 @@
 """A campaign's statistics and its text table: means with 95 % intervals, rates, paired tests.
 
 The summary of an algorithm holds ``runs``, ``ok``, ``failure_rate``, ``feasible_rate``,
-``manoeuvre_ok_rate``, ``flyable_rate`` (flown campaigns), and ``mean_X`` with ``ci95_X`` (the
+``manoeuvre_ok_rate``, ``flyable_rate`` (flown campaigns: after replanning, validation.replan)
+and ``flyable_first_rate`` (the first plan's), and ``mean_X`` with ``ci95_X`` (the
 half-width of the 95 % t interval) for every numeric row metric X; with dispersions,
 ``flyable_probability`` over every dispersed flight of its runs (pooled: k of n) with
 ``flyable_probability_ci95``, the Clopper–Pearson interval. Its ``tests`` are paired
@@ -42,6 +43,8 @@ ROW_METRICS = (
     "feasible",
     "manoeuvre_ok",
     "flyable",
+    "flyable_first",
+    "attempts",
     "max_cross_track_m",
     "min_terrain_clearance_m",
     "min_obstacle_clearance_m",
@@ -56,8 +59,13 @@ SUMMARY_METRICS = (
     "feasible_rate",
     "manoeuvre_ok_rate",
     "flyable_rate",
+    "flyable_first_rate",
     "flyable_probability",
-    *(f"mean_{m}" for m in ROW_METRICS if m not in ("feasible", "manoeuvre_ok", "flyable")),
+    *(
+        f"mean_{m}"
+        for m in ROW_METRICS
+        if m not in ("feasible", "manoeuvre_ok", "flyable", "flyable_first")
+    ),
 )
 
 
@@ -197,7 +205,9 @@ def summarise(rows: list[dict], algorithms: Iterable[str]) -> dict:
         s["manoeuvre_ok_rate"] = s.pop("mean_manoeuvre_ok", math.nan)
         if "mean_flyable" in s:
             s["flyable_rate"] = s.pop("mean_flyable")
-        for k in ("ci95_feasible", "ci95_manoeuvre_ok", "ci95_flyable"):
+        if "mean_flyable_first" in s:  # the first plan's, before any replanning
+            s["flyable_first_rate"] = s.pop("mean_flyable_first")
+        for k in ("ci95_feasible", "ci95_manoeuvre_ok", "ci95_flyable", "ci95_flyable_first"):
             s.pop(k, None)
         s.update(_dispersed(rs))
         out["algorithms"][a] = s
@@ -243,7 +253,7 @@ def summary_table(summary: dict, scene_name: str, fly: bool) -> str:
     paper = PAPER_TABLES.get(scene_name, {})
     head = f"{'algorithm':9s} {'runs':>5s} {'track length m':>17s} {'final fitness':>19s} {'final iter':>12s} {'iters':>5s} {'run time s':>14s} {'evals':>6s} {'feasible':>8s}"
     if fly:
-        head += f" {'flyable':>8s} {'max xtrack m':>13s} {'min clear m':>12s}"
+        head += f" {'flyable 1st':>11s} {'flyable':>8s} {'max xtrack m':>13s} {'min clear m':>12s}"
     head += " | paper: length fitness iter time"
     lines = [head]
 
@@ -257,7 +267,7 @@ def summary_table(summary: dict, scene_name: str, fly: bool) -> str:
             f"{s.get('mean_iterations', math.nan):5.1f} {col(s, 'plan_time_s', 6, 3)} {s.get('mean_nfev', math.nan):6.0f} {100 * s['feasible_rate']:7.0f}%"
         )
         if fly:
-            line += f" {100 * s.get('flyable_rate', math.nan):7.0f}% {s.get('mean_max_cross_track_m', math.nan):13.3f} {s.get('mean_min_terrain_clearance_m', math.nan):12.2f}"
+            line += f" {100 * s.get('flyable_first_rate', math.nan):10.0f}% {100 * s.get('flyable_rate', math.nan):7.0f}% {s.get('mean_max_cross_track_m', math.nan):13.3f} {s.get('mean_min_terrain_clearance_m', math.nan):12.2f}"
         p = paper.get(a)
         line += " | " + (" ".join(f"{v:g}" for v in p) if p else "—")
         lines.append(line)
