@@ -223,12 +223,14 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
             + (f" by {f.shortfall:.3g}" if f.shortfall else "")
             + (f" {where}" if where else "")
         )
-        step = f.shortfall if f.shortfall else 1.0
+        # how far the next plan keeps from a limit: twice the shortfall and 0.5 m, doubled for
+        # every earlier change that answered the same check
+        grow = (2.0 * (f.shortfall or 0.5) + 0.5) * 2.0 ** (before.get(f.check, 0) // 2)
         if before.get(f.check, 0) % 2 == 1 and kind not in ("reseed", "energy", "wind"):
             limit = slower(f, what + " again")  # a geometry change was tried: now the speed
         elif kind == "clearance":
             old = sc.airspace.min_clearance_m
-            new = round(old + 2.0 * step + 0.5, 2)
+            new = round(old + grow, 2)
             room = sc.airspace.ceiling_agl_m - new
             if room < 1.0:
                 limit = (
@@ -251,7 +253,7 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
                 limit = None
         elif kind == "ceiling":
             old = sc.airspace.ceiling_agl_m
-            new = round(old - 2.0 * step - 0.5, 2)
+            new = round(old - grow, 2)
             if new - sc.airspace.min_clearance_m < 1.0:
                 limit = (
                     f"ceiling: {what}; a ceiling of {new:g} m is less than 1 m above the "
@@ -275,8 +277,7 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
             if "obstacle_margin" in done:
                 continue
             old = pp.margin_m
-            grow = (f.value or 1.0) if kind == "cross_track" else 2.0 * step + 0.5
-            new = round(old + grow, 2)
+            new = round(old + ((f.value or 1.0) if kind == "cross_track" else grow), 2)
             pp = replace(pp, obstacle_margin_m=new)
             beside = " beside an obstacle" if kind == "cross_track" else ""
             changes.append(

@@ -1,0 +1,179 @@
+"""Replanning from the flight's verdict: the loop, its changes, the report, the campaign, bad input."""
+
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from psoba.errors import InputError
+from psoba.planner import PlanParams, plan
+from psoba.scene import builtin_scene_path, load_scene
+from validation import cli
+from validation.campaign.run import CampaignSpec, run_one
+from validation.checks import FlyLimits
+from validation.recording_attempts import write_attempts
+from validation.replan import attempt_seed, failures_of
+from validation.replan_changes import Failure, Setup, change
+
+SMALL = PlanParams(n_nodes=10, pop=10, iterations=3)
+
+
+def test_attempt_seeds_are_the_runs_first_then_drawn_from_it():
+    assert attempt_seed(7, 0) == 7
+    seeds = [attempt_seed(7, k) for k in range(1, 4)]
+    assert seeds == [attempt_seed(7, k) for k in range(1, 4)]  # deterministic
+    assert len(set(seeds)) == 3 and 7 not in seeds
+    assert attempt_seed(8, 1) != attempt_seed(7, 1)
+
+
+def test_a_warm_start_is_the_initial_populations_first_member():
+    sc = load_scene("paper")
+    first = plan(sc, "psoba", PlanParams(n_nodes=10, pop=10, iterations=40), rng=1)
+    params = PlanParams(n_nodes=10, pop=10, iterations=3)
+    cold = plan(sc, "psoba", params, rng=2)
+    assert first.cost < cold.history[0]  # the earlier plan is better than a cold start
+    again = plan(sc, "psoba", params, rng=2, warm_start=first.nodes)
+    # the initial population holds the previous best: it starts from its cost
+    assert again.history[0] == pytest.approx(first.cost, rel=1e-9)
+    assert again.cost <= first.cost + 1e-12
+    with pytest.raises(InputError, match="warm_start has shape"):
+        plan(sc, "psoba", first.params, rng=2, warm_start=first.nodes[:-1])
+
+
+def _outcome(sc, steady=(0.0, 0.0, 0.0)):
+    p = plan(sc, "psoba", SMALL, rng=1)
+    return SimpleNamespace(
+        plan=p, scene=sc, wind=SimpleNamespace(steady_mps=steady), limits=FlyLimits()
+    )
+
+
+def _failure(check, value, limit, where=(50.0, 50.0, 20.0)):
+    return Failure(check, "nominal", value, limit, 12.0, where, 80.0)
+
+
+def test_changes_say_what_and_why_and_which_limit_no_path_meets():
+    sc = load_scene("paper")
+    o = _outcome(sc)
+    setup = Setup(sc, o.plan.params, 5.0)
+    new, changes, limit = change(setup, [_failure("flown_building_distance", -0.4, 0.0)], [], o)
+    assert limit is None and [c["kind"] for c in changes] == ["obstacle_margin"]
+    c = changes[0]
+    assert c["old"] == 0.0 and c["new"] > 0.4 and new.params.margin_m == c["new"]  # soft: 0 m
+    assert (
+        "flown_building_distance failed by 0.4" in c["reason"] and c["stretch"]["worst_at_m"] == 80
+    )
+    # a second failure of the same check: the speed is lowered next
+    _, again, _ = change(new, [_failure("flown_building_distance", -0.1, 0.0)], changes, o)
+    assert again[0]["kind"] == "cruise_speed" and again[0]["new"] < 5.0
+    # a turn limit tightened for tilt in a turn, a pitch limit for a climb rate
+    _, ch, _ = change(setup, [_failure("flown_tilt", 40.0, 35.0, where=None)], [], o)
+    assert ch[0]["kind"] == "turn_limit" and ch[0]["new"] < ch[0]["old"] == 60.0
+    _, ch, _ = change(setup, [_failure("battery_reserve", 0.2, 0.25)], [], o)
+    assert ch[0]["kind"] == "energy_weights" and ch[0]["new"]["fuel"] > ch[0]["old"]["fuel"]
+    # a clearance that would reach the ceiling: no path can meet it, said precisely
+    _, _, limit = change(setup, [_failure("flown_terrain_clearance", -29.0, 0.25)], [], o)
+    assert limit.startswith("terrain clearance:") and "60 m ceiling" in limit
+    # a steady wind above the vehicle's limit blows at every altitude
+    windy = _outcome(sc, steady=(12.0, 0.0, 0.0))
+    _, _, limit = change(setup, [_failure("mean_wind", 12.0, 10.0)], [], windy)
+    assert "12 m/s" in limit and "10 m/s limit" in limit
+
+
+def test_checks_the_plan_cannot_act_on_do_not_replan():
+    failed = SimpleNamespace(id="goal_reached", passed=False, value=5.0, limit=2.0, where=None)
+    o = SimpleNamespace(
+        checks=[failed], robustness=None, plan=SimpleNamespace(curve=np.zeros((2, 3)))
+    )
+    assert failures_of(o) == []
+    o.robustness = SimpleNamespace(block={"failures": {"battery_reserve": 2, "goal_reached": 1}})
+    (f,) = failures_of(o)
+    assert f.check == "battery_reserve" and f.source == "dispersions" and f.count == 2
+
+
+def test_earlier_plans_are_logged_faded_on_their_own_entity():
+    logged = []
+    rec = SimpleNamespace(log=lambda path, *a, **k: logged.append(path))
+    curve = np.zeros((5, 3))
+    entry = {"index": 0, "chosen": False, "verdict": "unflyable", "outcome": "replanned: …",
+             "actionable": [{"check": "cross_track", "where_m": [1.0, 2.0, 3.0]}]}  # fmt: skip
+    o = SimpleNamespace(
+        scene=SimpleNamespace(terrain=SimpleNamespace(width_m=100.0)),
+        attempts=[SimpleNamespace(plan=SimpleNamespace(curve=curve), entry=entry),
+                  SimpleNamespace(plan=SimpleNamespace(curve=curve),
+                                  entry={**entry, "index": 1, "chosen": True})],
+    )  # fmt: skip
+    write_attempts(rec, o)
+    assert logged == ["world/attempts/0/plan", "world/attempts/0/worst"]
+
+
+@pytest.mark.parametrize("bad", ["-1", "abc", "true", "1.5", "21"])
+@pytest.mark.parametrize("sub", [[], ["campaign"]])
+def test_bad_replan_values_are_one_line_exit_2(bad, sub, capsys, tmp_path):
+    code = cli.main([*sub, "--scene", "paper", "--replan", bad, "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and len(err.strip().splitlines()) == 1 and "--replan" in err
+
+
+def test_campaign_spec_refuses_a_bad_replan():
+    for bad in (-1, True, 1.5, 21):
+        with pytest.raises(InputError, match="--replan"):
+            CampaignSpec("paper", replan=bad)
+
+
+def _standard_paper(tmp_path: Path) -> Path:
+    """The paper's scene flown on standard sensors (a GNSS without RTK, about 1 m of error)
+    instead of its RTK: its 0.5 m clearance is then less than the navigation's error."""
+    text = builtin_scene_path("paper").read_text()
+    assert 'profile = "rtk"' in text
+    p = tmp_path / "standard.toml"
+    p.write_text(text.replace('profile = "rtk"', 'profile = "standard"'))
+    return p
+
+
+@pytest.mark.slow
+def test_a_plan_that_fails_in_flight_is_replanned(tmp_path, capsys):
+    scene = _standard_paper(tmp_path)
+    args = ["--scene", str(scene), "--pop", "40", "--iterations", "30", "--no-recording"]
+    assert cli.main([*args, "--replan", "0", "--quiet", "--out", str(tmp_path / "off")]) == 1
+    off = json.loads((tmp_path / "off" / "report.json").read_text())
+    assert len(off["attempts"]) == 1 and off["attempts"][0]["chosen"]
+    assert "flown_terrain_clearance" in off["attempts"][0]["failed"]
+    assert off["attempts"][0]["outcome"].startswith("out of attempts")
+
+    assert cli.main([*args, "--out", str(tmp_path / "on")]) == 0
+    printed = capsys.readouterr().out
+    assert "attempt 0  seed 1: unflyable; replanned: flown_terrain_clearance failed" in printed
+    r = json.loads((tmp_path / "on" / "report.json").read_text())
+    first, *rest = r["attempts"]
+    # attempt 0 is today's run: the same plan and verdict as with --replan 0
+    assert first["plan"] == off["attempts"][0]["plan"] and first["verdict"] == "unflyable"
+    (f,) = [f for f in first["actionable"] if f["check"] == "flown_terrain_clearance"]
+    assert f["source"] == "nominal" and len(f["where_m"]) == 3 and f["along_track_m"] > 0
+    assert f["t_s"] > 0
+    last = rest[-1]
+    assert last["chosen"] and last["flyable"] and r["verdict"] == "flyable"
+    assert last["seed"] == attempt_seed(1, last["index"]) and last["flight_seed"] == 1
+    (c,) = rest[0]["changes"]
+    assert c["kind"] == "clearance" and c["old"] == 0.5 and c["new"] > 0.5
+    assert rest[0]["setup"]["min_clearance_m"] == c["new"]
+    assert r["plan"]["cost"] == last["plan"]["cost"] and r["exit_code"] == 0
+
+
+@pytest.mark.slow
+def test_campaign_rows_say_flyable_first_and_after_replanning():
+    task = {"scene": "paper", "algorithm": "psoba", "run": 0, "seed": 3, "fly": True,
+            "wind": None, "pop": 10, "iterations": 3, "nodes": 10, "constraints": "hard"}  # fmt: skip
+    off = run_one({**task, "replan": 0})
+    assert off["status"] == "ok" and off["attempts"] == 1
+    assert off["flyable_first"] == off["flyable"]
+    # --replan 0 is the campaign without replanning: the same plan and verdict as before it
+    from validation.pipeline import judge
+
+    sc = load_scene("paper")
+    p = plan(sc, "psoba", PlanParams(n_nodes=10, pop=10, iterations=3, constraints="hard"), rng=3)
+    assert off["cost"] == p.cost and off["flyable"] == (judge(sc, p, 3).verdict == "flyable")
+    on = run_one({**task, "replan": 2})
+    assert on["flyable_first"] == off["flyable"] and 1 <= on["attempts"] <= 3
+    assert on["attempts"] == 1 or on["replan_outcome"].startswith("replanned")
