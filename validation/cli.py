@@ -128,20 +128,25 @@ def check_outputs(args, scene_name: str, out: Path) -> None:
 def replan_run(args, scene, params, wind, limits, load, sensors, bars):
     """The run (validation.replan: with up to --replan K replans), or with
     --replay-dispersion K the replay of a dispersed flight of the first plan."""
+    from argparse import Namespace
+
     from .pipeline import run
-    from .replan import replanned
+    from .replan import replanned, replay_chosen
 
     progress = bars.plan(params.iterations if args.evaluations is None else None)
-    if args.replay_dispersion is not None:
+    replay = args.replay_dispersion is not None
+    if replay and args.replan == 0:  # the first plan, flight K of its dispersions alone
         return dispersions.runner(args, run)(
             scene, args.algorithm, args.seed, params, wind, limits, plan_progress=progress,
             flight_progress=bars.fly(), vehicle=load, sensors=sensors,
         )  # fmt: skip
-    return replanned(
+    run_args = Namespace(**{**vars(args), "replay_dispersion": None})  # the run replayed
+    o = replanned(
         scene, args.algorithm, args.seed, params, wind, limits, replan=args.replan,
-        vehicle=load, sensors=sensors, disperse=lambda o: dispersions.disperse(args, scene, o),
+        vehicle=load, sensors=sensors, disperse=lambda o: dispersions.disperse(run_args, scene, o),
         plan_progress=progress, flight_progress=bars.fly(),
     )  # fmt: skip
+    return replay_chosen(args, scene, o, limits) if replay else o
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -158,7 +158,28 @@ def replanned(
         prev = Attempt(p, e)
     chosen = next((i for i, a in enumerate(attempts) if a.entry["flyable"]), len(attempts) - 1)
     attempts[chosen].entry["chosen"] = True
-    return replace(outcomes[chosen], attempts=tuple(attempts))
+    o = outcomes[chosen]
+    if o.robustness is not None and o.robustness.block["worst"].get("replay"):
+        # the replay plans as this run did: the first plan alone, or the same attempts
+        w = o.robustness.block["worst"]
+        flags = f" --constraints {params.constraints} --replan {replan if chosen else 0}"
+        w["replay"] = w["replay"].replace(" --replay-dispersion", flags + " --replay-dispersion")
+    return replace(o, attempts=tuple(attempts))
+
+
+def replay_chosen(args, scene, o, limits):
+    """``--replay-dispersion K`` of a replanned run: flight K of the plan ``o`` chose, under
+    the same draws as the run's (``validation.dispersions_cli.runner`` for the first plan)."""
+    from .dispersions import Dispersion
+    from .dispersions_run import fly_conditions, nominal_sensors
+
+    k = args.replay_dispersion
+    d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), o.seed)
+    c = d.draw(k)
+    r = fly_conditions(scene, o.plan, c, d, limits)
+    r.timings_s["plan"] = o.timings_s.get("plan", 0.0)
+    which = {"index": k, "of": args.dispersions, "seed": c.seed, "conditions": c.as_dict()}
+    return replace(r, seed=o.seed, dispersion=which, attempts=o.attempts)
 
 
 def ok(o) -> bool:

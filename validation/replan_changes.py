@@ -327,7 +327,13 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
         elif kind == "wind":
             steady = math.hypot(*o.wind.steady_mps[:2])
             lim = o.limits.max_wind_mps
-            if steady > lim:
+            if f.source == "dispersions":
+                limit = (
+                    f"mean wind: {f.count} dispersed flight(s) met a mean wind above the "
+                    f"vehicle's {lim:g} m/s limit; the steady winds drawn for them blow at every "
+                    "altitude, no path can meet it"
+                )
+            elif steady > lim:
                 limit = (
                     f"mean wind: the steady wind of {steady:.3g} m/s blows at every altitude, "
                     f"above the vehicle's {lim:g} m/s limit; no path can meet it"
