@@ -31,17 +31,22 @@ ACTIONABLE: dict[str, str] = {
     "flown_building_distance": "obstacle_margin",
     "flown_no_fly_distance": "obstacle_margin",
     "flown_threat_distance": "obstacle_margin",
+    "planned_terrain_clearance": "plan",
+    "planned_ceiling": "plan",
+    "planned_building_distance": "plan",
+    "planned_no_fly_distance": "plan",
+    "planned_threat_distance": "plan",
+    "path_pitch": "plan",
+    "path_turn": "plan",
+    "plan_feasible": "plan",
     "cross_track": "cross_track",
     "flown_tilt": "manoeuvre",
     "body_rates": "manoeuvre",
     "motor_saturation": "manoeuvre",
     "climb_rate": "pitch_limit",
     "descent_rate": "pitch_limit",
-    "path_pitch": "pitch_limit",
-    "path_turn": "turn_limit",
     "battery_reserve": "energy",
     "mean_wind": "wind",
-    "plan_feasible": "reseed",
 }
 TIGHTEN = 0.75  # a turn or pitch limit is multiplied by this
 SLOWER = 0.8  # the cruise speed is multiplied by this
@@ -59,6 +64,7 @@ class Setup:
     def metrics(self) -> dict:
         cp = self.params.cost
         return {
+            "constraints": self.params.constraints,
             "min_clearance_m": self.scene.airspace.min_clearance_m,
             "ceiling_agl_m": self.scene.airspace.ceiling_agl_m,
             "obstacle_margin_m": self.params.margin_m,
@@ -216,7 +222,7 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
         return None
 
     for f in failures:
-        kind = ACTIONABLE[f.check]
+        kind, limit = ACTIONABLE[f.check], None
         where = _where(f)
         what = (
             f"{f.check} failed"
@@ -226,7 +232,8 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
         # how far the next plan keeps from a limit: twice the shortfall and 0.5 m, doubled for
         # every earlier change that answered the same check
         grow = (2.0 * (f.shortfall or 0.5) + 0.5) * 2.0 ** (before.get(f.check, 0) // 2)
-        if before.get(f.check, 0) % 2 == 1 and kind not in ("reseed", "energy", "wind"):
+        flown = not f.check.startswith(("planned_", "path_", "plan_"))
+        if flown and before.get(f.check, 0) % 2 == 1 and kind not in ("energy", "wind"):
             limit = slower(f, what + " again")  # a geometry change was tried: now the speed
         elif kind == "clearance":
             old = sc.airspace.min_clearance_m
@@ -353,7 +360,27 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
                     )
                 )
                 limit = None
-        else:  # reseed: the plan broke a limit; the search starts again from it, another seed
+        elif pp.constraints == "soft":  # the penalties let the plan break a limit
+            if "constraints" in done:
+                continue
+            changes.append(
+                _change(
+                    "constraints",
+                    f,
+                    "soft",
+                    "hard",
+                    "",
+                    f"{f.check} failed: the "
+                    "soft penalties let the plan break a limit; compare the "
+                    "candidates by the feasibility rules",
+                    length,
+                )
+            )
+            pp = replace(pp, constraints="hard")
+            done.add("constraints")
+            limit = None
+        elif not changes:  # reseed: the plan broke a limit; search again from it, another seed
+            what = f"{f.check} failed"
             changes.append(
                 _change(
                     "reseed",
