@@ -72,6 +72,13 @@ def test_changes_say_what_and_why_and_which_limit_no_path_meets():
     assert ch[0]["kind"] == "turn_limit" and ch[0]["new"] < ch[0]["old"] == 60.0
     _, ch, _ = change(setup, [_failure("battery_reserve", 0.2, 0.25)], [], o)
     assert ch[0]["kind"] == "energy_weights" and ch[0]["new"]["fuel"] > ch[0]["old"]["fuel"]
+    # the plan's own checks: soft constraints become hard ones; with hard ones, another seed
+    pitch = Failure("path_pitch", "nominal", 34.0, 30.0, None, None, None)
+    new, ch, _ = change(setup, [pitch], [], o)
+    assert [(c["kind"], c["old"], c["new"]) for c in ch] == [("constraints", "soft", "hard")]
+    assert new.params.constraints == "hard" and new.params.margin_m == 1.0
+    _, ch, _ = change(new, [pitch], ch, o)
+    assert [c["kind"] for c in ch] == ["reseed"]
     # a clearance that would reach the ceiling: no path can meet it, said precisely
     _, _, limit = change(setup, [_failure("flown_terrain_clearance", -29.0, 0.25)], [], o)
     assert limit.startswith("terrain clearance:") and "60 m ceiling" in limit

@@ -149,7 +149,9 @@ def replanned(
             e["outcome"] = f"out of attempts: {', '.join(f.check for f in fails)} still failed"
             break
         history += changes
+        setup = replace(setup, params=p.params)  # its number of nodes: the warm start's
         setup, changes, limit = change(setup, fails, history, o)
+        limit = limit or _impossible(setup)
         if limit is not None:
             e["limit"] = limit
             e["outcome"] = f"not replanned: a limit no path can meet: {limit}"
@@ -165,6 +167,21 @@ def replanned(
         flags = f" --constraints {params.constraints} --replan {replan if chosen else 0}"
         w["replay"] = w["replay"].replace(" --replay-dispersion", flags + " --replay-dispersion")
     return replace(o, attempts=tuple(attempts))
+
+
+def _impossible(setup: Setup) -> str | None:
+    """Why no path can keep the next attempt's limits, when that can be said before planning
+    (``psoba.repair.impossible``: a ceiling at the clearance, an end point that breaks a limit,
+    a climb steeper than the pitch limit allows); None otherwise."""
+    from psoba.constraints import Limits
+    from psoba.encoding import Encoding
+    from psoba.manoeuvre import plane_spacing_m
+    from psoba.repair import impossible
+
+    pp, sc = setup.params, setup.scene
+    enc = Encoding(sc, pp.n_nodes, corridor=pp.corridor)
+    lim = Limits.of(sc, pp.cost, pp.margin_m, plane_spacing_m(sc, pp.n_nodes))
+    return impossible(sc, enc, lim) or None
 
 
 def replay_chosen(args, scene, o, limits):
