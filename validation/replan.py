@@ -122,7 +122,17 @@ def replanned(
         )
         plan_s = time.perf_counter() - t
         speed = None if k == 0 else SpeedLimits(cruise_mps=setup.cruise_mps)
-        o = judge(scene, p, seed, wind, limits, speed, None, flight_progress, vehicle, sensors)
+        o = judge(
+            scene,
+            p,
+            seed,
+            wind,
+            limits,
+            speed,
+            flight_progress=flight_progress,
+            vehicle=vehicle,
+            sensors=sensors,
+        )
         o.timings_s["plan"] = plan_s
         if disperse is not None:
             o = disperse(o)
