@@ -14,6 +14,7 @@ violation is 0 and the rules are the plain comparisons of fitness.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -107,6 +108,24 @@ def _safe(f: np.ndarray, n: int) -> np.ndarray:
     return np.where(np.isnan(f), np.inf, f)  # NaN is worse than anything, in one place
 
 
+_BLAS = None
+
+
+@contextlib.contextmanager
+def one_blas_thread():
+    """Run the block with one BLAS thread. The population's matrix products are small (a few
+    hundred rows): threads gain little on them, and on a busy machine threads that wait for each
+    other cost more than the work (a plan of ``paper`` took 1.9 times as long with 2 threads on
+    2 cores under a load of 5). Campaign and Dask workers run one thread each already."""
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    with _BLAS.limit(limits=1, user_api="blas"):
+        yield
+
+
 def _checked_params(alg: AnyAlgorithm, params: Any) -> Any:
     if params is None:
         return alg.Params()
@@ -159,42 +178,43 @@ def minimize(
     seed = rng if isinstance(rng, int | np.integer) else None
     if not isinstance(rng, np.random.Generator):
         rng = np.random.default_rng(rng)
-    t0 = time.perf_counter()
-    x0 = (
-        rng.random((params.pop, dim))
-        if init is None
-        else np.clip(np.asarray(init(rng, params.pop), float), 0.0, 1.0)
-    )
-    if x0.shape != (params.pop, dim):
-        raise ValueError(f"init returned shape {x0.shape}, expected {(params.pop, dim)}")
-    f0, v0 = _evaluated(objective(x0), params.pop)
-    nfev = params.pop
-    state = alg.init(rng, x0, f0, params) if v0 is None else alg.init(rng, x0, f0, params, v0)
-    best = Best.of(x0, f0, v0)
-    history, nfev_history, cv_history = [best.f], [nfev], [best.cv]
-    last = it = 0
-    stop = "maximum number of iterations ({}) reached"
-    while iterations is None or it < iterations:
-        cand, state_next = alg.ask(rng, state, best.x, params)
-        if max_evaluations is not None and nfev + cand.shape[0] > max_evaluations:
-            stop = f"evaluation budget ({max_evaluations}) reached after {{}} iterations"
-            break
-        it += 1
-        state = state_next
-        fc, vc = _evaluated(objective(cand), cand.shape[0])
-        nfev += cand.shape[0]
-        before, best = best, best.update(cand, fc, vc)
-        if vc is None:
-            state = alg.tell(rng, cand, fc, state, params)
-        else:
-            state = alg.tell(rng, cand, fc, state, params, violation=vc)
-        if best.beats(before):
-            last = it
-        history.append(best.f)
-        nfev_history.append(nfev)
-        cv_history.append(best.cv)
-        if callback is not None:
-            callback(it, best.f)
+    with one_blas_thread():  # see one_blas_thread
+        t0 = time.perf_counter()
+        x0 = (
+            rng.random((params.pop, dim))
+            if init is None
+            else np.clip(np.asarray(init(rng, params.pop), float), 0.0, 1.0)
+        )
+        if x0.shape != (params.pop, dim):
+            raise ValueError(f"init returned shape {x0.shape}, expected {(params.pop, dim)}")
+        f0, v0 = _evaluated(objective(x0), params.pop)
+        nfev = params.pop
+        state = alg.init(rng, x0, f0, params) if v0 is None else alg.init(rng, x0, f0, params, v0)
+        best = Best.of(x0, f0, v0)
+        history, nfev_history, cv_history = [best.f], [nfev], [best.cv]
+        last = it = 0
+        stop = "maximum number of iterations ({}) reached"
+        while iterations is None or it < iterations:
+            cand, state_next = alg.ask(rng, state, best.x, params)
+            if max_evaluations is not None and nfev + cand.shape[0] > max_evaluations:
+                stop = f"evaluation budget ({max_evaluations}) reached after {{}} iterations"
+                break
+            it += 1
+            state = state_next
+            fc, vc = _evaluated(objective(cand), cand.shape[0])
+            nfev += cand.shape[0]
+            before, best = best, best.update(cand, fc, vc)
+            if vc is None:
+                state = alg.tell(rng, cand, fc, state, params)
+            else:
+                state = alg.tell(rng, cand, fc, state, params, violation=vc)
+            if best.beats(before):
+                last = it
+            history.append(best.f)
+            nfev_history.append(nfev)
+            cv_history.append(best.cv)
+            if callback is not None:
+                callback(it, best.f)
     success = bool(np.isfinite(best.f))
     return OptimResult(
         x=best.x.copy(),
