@@ -45,6 +45,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import geometry as geo
 from .bspline import SplineBasis
 from .constraints import Obstacles
 from .errors import InputError, is_whole, require_numbers
@@ -55,6 +56,7 @@ from .manoeuvre import (  # the angles of Eqs. 5–7 live there; re-exported for
     turn_angles,
 )
 from .scene import Scene
+from .workspace import FRESH, PerThread, Workspace
 
 __all__ = [
     "TERMS",
@@ -226,12 +228,14 @@ class CostModel:
         tmin, tmax = self.scene.terrain.elevation_range_m
         h_ref = ceiling if math.isfinite(ceiling) else max(tmax - tmin, L0)
         object.__setattr__(self, "h_ref", float(h_ref))
+        object.__setattr__(self, "_work", PerThread())  # the evaluations' work arrays
 
     # ------------------------------------------------------------ geometry
-    def geometry(self, paths: np.ndarray) -> np.ndarray:
+    def geometry(self, paths: np.ndarray, ws: Workspace = FRESH) -> np.ndarray:
         """The samples the spatial terms are evaluated on: (pop, n+2, 3) → (pop, S, 3)."""
         if self.smooth:
-            return self.basis.curve(paths)
+            shape = (*paths.shape[:-2], self.basis.B.shape[0], 3)
+            return np.matmul(self.basis.B, paths, out=ws.get("pts", shape))
         a = paths[..., :-1, None, :]
         b = paths[..., 1:, None, :]
         t = self._t[:, None]
@@ -251,7 +255,7 @@ class CostModel:
     HARD = ("low", "high", "building", "no_fly", "threat")
 
     def spatial(
-        self, pts: np.ndarray, spacing_m: np.ndarray | None = None
+        self, pts: np.ndarray, spacing_m: np.ndarray | None = None, ws: Workspace = FRESH
     ) -> dict[str, np.ndarray]:
         """Per-sample depths (pop, S) of every hard constraint, and the clearance.
 
@@ -261,54 +265,73 @@ class CostModel:
         ½·spacing·|∇H| there, what the terrain can rise before the next sample (to first order),
         so that a path cannot dip below the clearance where no sample looks. The five depths are
         views into one (5, pop, S) array under ``depth``, so the penalties and the feasibility
-        test reduce them in one pass each.
+        test reduce them in one pass each. ``ws``: where the arrays are kept (fresh by default).
         """
         sc, obs = self.scene, self._obstacles
-        dist = sc.threat_distances(pts)
-        depth = np.empty((5, *pts.shape[:-1]))
-        req = np.full(pts.shape[:-1], sc.airspace.min_clearance_m)
+        shape = pts.shape[:-1]
+        dist = geo.threat_distances(sc.threats, pts, ws)
+        depth = ws.get("depth", (5, *shape))
+        req = sc.airspace.min_clearance_m
         if spacing_m is not None:
-            ground, slope = sc.terrain.height_and_slope(pts)
-            req += 0.5 * spacing_m * slope
+            ground, slope = sc.terrain.height_and_slope(pts, ws)
+            t = np.multiply(spacing_m, 0.5, out=ws.get("req", shape))
+            np.multiply(t, slope, out=t)
+            req = np.add(t, req, out=t)
         else:
             ground = sc.terrain.height(pts)
-        h = pts[..., 2] - ground
+        h = np.subtract(pts[..., 2], ground, out=ws.get("clearance", shape))
         np.maximum(np.subtract(req, h, out=depth[0]), 0.0, out=depth[0])
         np.maximum(np.subtract(h, sc.airspace.ceiling_agl_m, out=depth[1]), 0.0, out=depth[1])
-        depth[2] = obs.building_depth(pts)
-        depth[3] = obs.no_fly_depth(pts)
-        depth[4] = obs.threat_depth(pts, dist)
+        grown = getattr(obs, "grown", obs)  # psoba.constraints.Obstacles, or the scene
+        geo.buildings_depth(grown.buildings, pts, out=depth[2], ws=ws)
+        geo.no_fly_depth(grown.no_fly, pts, out=depth[3], ws=ws)
+        for k, prisms in ((2, sc.building_prisms), (3, sc.no_fly_prisms)):
+            if len(prisms) and grown is obs:
+                np.maximum(depth[k], prisms.depth(pts), out=depth[k])
+            elif len(prisms):  # within the margin of the prisms
+                obs._prism_depth(prisms, pts, depth[k])
+        radii = grown.threat_radii  # grown by the margin, if any
+        geo.threats_depth(radii, dist, shape, out=depth[4], tmp=ws.get("thr_t", shape))
         out = {"depth": depth, "clearance": h, "threat_distance": dist}
         out.update(zip(self.HARD, depth, strict=True))
         return out
 
     @staticmethod
-    def sample_weights(seg: np.ndarray, seg_h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def sample_weights(
+        seg: np.ndarray, seg_h: np.ndarray, ws: Workspace = FRESH
+    ) -> tuple[np.ndarray, np.ndarray]:
         """From chord lengths (pop, S−1), 3-D and horizontal: each sample's spacing (the longer
         of its two chords, horizontally: the terrain rises with horizontal distance) and its share
         w_j of the arc length (half of each chord; 0 at the fixed end points), (pop, S) each."""
-        spacing = np.empty((*seg.shape[:-1], seg.shape[-1] + 1))
+        shape = (*seg.shape[:-1], seg.shape[-1] + 1)
+        spacing = ws.get("spacing", shape)
         np.maximum(seg_h[..., :-1], seg_h[..., 1:], out=spacing[..., 1:-1])
         spacing[..., 0], spacing[..., -1] = seg_h[..., 0], seg_h[..., -1]
-        w = np.zeros_like(spacing)
+        w = ws.get("w", shape)
+        w[..., 0] = w[..., -1] = 0.0
         np.add(seg[..., :-1], seg[..., 1:], out=w[..., 1:-1])
         w *= 0.5
         return spacing, w
 
-    def penalties(self, pts: np.ndarray) -> dict[str, np.ndarray]:
+    def penalties(self, pts: np.ndarray, ws: Workspace = FRESH) -> dict[str, np.ndarray]:
         """P of every hard constraint on samples (pop, S, 3): the depth integrated along the path,
         Σ_j w_j·δ_j / (L0·ℓ), as a (5, pop) array under ``P``, with ``feasible`` (pop,) and the
         spatial quantities of :meth:`spatial`."""
-        d = np.diff(pts, axis=-2)
-        h2 = d[..., 0] ** 2 + d[..., 1] ** 2
-        seg = np.sqrt(h2 + d[..., 2] ** 2)
-        spacing, w = self.sample_weights(seg, np.sqrt(h2))
-        sp = self.spatial(pts, spacing)
+        cs = (*pts.shape[:-2], pts.shape[-2] - 1)
+        d = np.subtract(pts[..., 1:, :], pts[..., :-1, :], out=ws.get("d", (*cs, 3)))
+        h2 = np.multiply(d[..., 0], d[..., 0], out=ws.get("h2", cs))
+        t = np.multiply(d[..., 1], d[..., 1], out=ws.get("t", cs))
+        np.add(h2, t, out=h2)
+        np.multiply(d[..., 2], d[..., 2], out=t)
+        seg = np.sqrt(np.add(h2, t, out=t), out=ws.get("seg", cs))
+        spacing, w = self.sample_weights(seg, np.sqrt(h2, out=h2), ws)
+        sp = self.spatial(pts, spacing, ws)
         depth = sp["depth"]
         sp["P"] = np.einsum("kps,ps->kp", depth, w) / (self.L0 * self.ell)
         sp["weights"] = w
         # feasibility: the constraints themselves on every sample, the end points included
-        low = sp["clearance"] < self.scene.airspace.min_clearance_m - _TOL
+        low = ws.get("low", pts.shape[:-1], np.bool_)
+        np.less(sp["clearance"], self.scene.airspace.min_clearance_m - _TOL, out=low)
         sp["feasible"] = ~low.any(axis=-1) & np.all(depth[1:].max(axis=-1) <= _TOL, axis=0)
         sp["chords"], sp["dz"] = seg, d[..., 2]
         return sp
@@ -317,7 +340,7 @@ class CostModel:
         """J_man (pop,) of node paths (pop, n+2, 3): Eqs. 5–7 (see the module docstring)."""
         return self.params.manoeuvre_penalty * self.manoeuvre_excess(paths)
 
-    def manoeuvre_excess(self, paths: np.ndarray) -> np.ndarray:
+    def manoeuvre_excess(self, paths: np.ndarray, ws: Workspace = FRESH) -> np.ndarray:
         """J_man / λ (pop,), the excess over Eqs. 5–7. On the curve, the pitch is read on every
         chord and on the tangents at S and E (where the steepest tangent often is, and which no
         chord reaches); the turn of chord j against
@@ -332,15 +355,25 @@ class CostModel:
         theta_max = math.radians(pr.max_pitch_deg)
         c, r = (1.0 / self.per_span, self.per_span) if self.smooth else (1.0, 1)
         # one matrix product for the whole population: (3, pop, vectors), rows contiguous
-        v = paths.transpose(2, 0, 1).reshape(3 * pop, n_ctrl) @ self._man_op
+        a3 = ws.get("man_in", (3, pop, n_ctrl))
+        np.copyto(a3, paths.transpose(2, 0, 1))
+        op = self._man_op
+        v = np.matmul(a3.reshape(3 * pop, n_ctrl), op, out=ws.get("man_v", (3 * pop, op.shape[1])))
         v = v.reshape(3, pop, -1)
         k_end, k_seg = self._man_split
         dx, dy, dz = v[0, :, :k_end], v[1, :, :k_end], v[2, :, :k_end]  # the chords (pop, K−1)
-        h2 = dx * dx + dy * dy
+        h2 = np.multiply(dx, dx, out=ws.get("man_h2", dx.shape))
+        t = np.multiply(dy, dy, out=ws.get("man_t", dx.shape))
+        h2 = np.add(h2, t, out=h2)
         excess = np.zeros(pop)
         tan2 = math.tan(theta_max) ** 2
         for z, hh in ((dz, h2), (v[2, :, k_end:k_seg], np.sum(v[:2, :, k_end:k_seg] ** 2, axis=0))):
-            steep = z * z > tan2 * hh  # the chords, then the end tangents
+            zz = np.multiply(z, z, out=ws.get("man_zz", z.shape))  # the chords, the end tangents
+            steep = np.greater(
+                zz,
+                np.multiply(hh, tan2, out=t[:, : z.shape[1]]),
+                out=ws.get("man_b", z.shape, np.bool_),
+            )
             if steep.any():
                 theta = np.arctan2(np.abs(z[steep]), np.sqrt(hh[steep]))
                 rows = np.flatnonzero(steep) // steep.shape[1]
@@ -349,8 +382,15 @@ class CostModel:
             st = max(1, r // 4)  # a turn every quarter span: it changes slowly along the curve
             a = slice(0, -r, st)
             b = slice(r, None, st)
-            dot = dx[:, a] * dx[:, b] + dy[:, a] * dy[:, b]
-            sharp = dot < math.cos(phi_max) * np.sqrt(h2[:, a] * h2[:, b])
+            dot = np.multiply(dx[:, a], dx[:, b], out=ws.get("man_dot", dx[:, a].shape))
+            q = np.multiply(dy[:, a], dy[:, b], out=ws.get("man_q", dot.shape))
+            np.add(dot, q, out=dot)
+            np.sqrt(np.multiply(h2[:, a], h2[:, b], out=q), out=q)
+            sharp = np.less(
+                dot,
+                np.multiply(q, math.cos(phi_max), out=q),
+                out=ws.get("man_s", dot.shape, np.bool_),
+            )
             if sharp.any():
                 cross = dx[:, a][sharp] * dy[:, b][sharp] - dy[:, a][sharp] * dx[:, b][sharp]
                 phi = np.arctan2(np.abs(cross), dot[sharp])
@@ -370,20 +410,24 @@ class CostModel:
         paths = np.atleast_3d(paths) if not single else paths[None]
         pr = self.params
         M = pr.penalty
-        sp = self.penalties(self.geometry(paths))
-        climb = np.maximum(sp["dz"], 0.0).sum(-1)
+        ws = self._work.get()  # work arrays: nothing returned below is one of them
+        sp = self.penalties(self.geometry(paths, ws), ws)
+        dz = sp["dz"]
+        climb = np.maximum(dz, 0.0, out=ws.get("climb", dz.shape)).sum(-1)
         fuel = (sp["chords"].sum(-1) + pr.climb_factor * climb) / self.L0
         P = sp["P"]
-        altitude = np.maximum(sp["clearance"], 0.0).mean(axis=-1) / self.h_ref + M * (P[0] + P[1])
+        c = sp["clearance"]
+        above = np.maximum(c, 0.0, out=ws.get("above", c.shape)).mean(axis=-1)
+        altitude = above / self.h_ref + M * (P[0] + P[1])
         collision = M * (P[2] + P[3] + P[4])
         if len(sc_f := self.scene.threat_factors):
             rho = np.maximum(self.scene.threat_radii, self.ell)
             dist = sp["threat_distance"]  # K arrays (pop, S)
+            q = ws.get("above", c.shape)
             for k in range(len(sc_f)):  # per threat: a contiguous mean instead of a strided one
-                collision = collision + sc_f[k] * np.mean(
-                    rho[k] / np.maximum(dist[k], rho[k]), axis=-1
-                )
-        excess = self.manoeuvre_excess(paths)
+                np.divide(rho[k], np.maximum(dist[k], rho[k], out=q), out=q)
+                collision = collision + sc_f[k] * np.mean(q, axis=-1)
+        excess = self.manoeuvre_excess(paths, ws)
         man = pr.manoeuvre_penalty * excess
         out = {"fuel": fuel, "altitude": altitude, "collision": collision, "manoeuvre": man}
         w = self.weights
@@ -393,9 +437,15 @@ class CostModel:
         out["feasible"] = sp["feasible"]
         out["manoeuvre_ok"] = man <= 0.0
         if violation:  # the depths over the tolerance, the terrain's against d_min itself
-            low = np.maximum(self.scene.airspace.min_clearance_m - sp["clearance"], 0.0)
-            counted = np.where(sp["depth"] > _TOL, sp["depth"], 0.0)
-            counted[0] = np.where(low > _TOL, low, 0.0)
+            depth = sp["depth"]
+            low = np.subtract(self.scene.airspace.min_clearance_m, c, out=ws.get("above", c.shape))
+            np.maximum(low, 0.0, out=low)
+            counted = ws.get("counted", depth.shape)  # the depths over _TOL, else 0
+            mask = np.greater(depth, _TOL, out=ws.get("mask", depth.shape, np.bool_))
+            np.greater(low, _TOL, out=mask[0])
+            counted[...] = 0.0
+            np.copyto(counted[1:], depth[1:], where=mask[1:])
+            np.copyto(counted[0], low, where=mask[0])
             spatial = np.einsum("kps,ps->p", counted, sp["weights"]) / (self.L0 * self.ell)
             out["violation"] = excess + spatial
         if single:

@@ -101,16 +101,34 @@ def buildings_signed_distance(buildings: Sequence[Building], xyz: np.ndarray) ->
     return out
 
 
-def buildings_depth(buildings: Sequence[Building], xyz: np.ndarray) -> np.ndarray:
-    """(...) metres inside the deepest building (distance to leave it by a wall or the roof)."""
+def _zeros(shape, out: np.ndarray | None) -> np.ndarray:
+    if out is None:
+        return np.zeros(shape)
+    out[...] = 0.0
+    return out
+
+
+def _work(ws, shape) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A float and two bool work arrays of ``shape``: of the workspace ``ws``, or new."""
+    if ws is None:
+        return np.empty(shape), np.empty(shape, bool), np.empty(shape, bool)
+    return ws.get("geo_t", shape), ws.get("geo_m", shape, bool), ws.get("geo_n", shape, bool)
+
+
+def buildings_depth(
+    buildings: Sequence[Building], xyz: np.ndarray, out=None, ws=None
+) -> np.ndarray:
+    """(...) metres inside the deepest building (distance to leave it by a wall or the roof);
+    written into ``out`` when given, work arrays from the workspace ``ws`` when given."""
     p = _points(xyz)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
-    out = np.zeros(p.shape[:-1])
+    out = _zeros(p.shape[:-1], out)
+    t, inside, below = _work(ws, p.shape[:-1]) if buildings else (None,) * 3
     for b in buildings:
         (cx, cy), (w, d, _) = b.center_m, b.size_m
-        ax = 0.5 * w - np.abs(x - cx)
-        inside = ax > 0
-        inside &= z < b.roof_m
+        ax = np.subtract(0.5 * w, np.abs(np.subtract(x, cx, out=t), out=t), out=t)
+        np.greater(ax, 0, out=inside)
+        inside &= np.less(z, b.roof_m, out=below)
         if not inside.any():
             continue
         ay = 0.5 * d - np.abs(y[inside] - cy)
@@ -189,17 +207,19 @@ def no_fly_signed_distance(zones: Sequence[NoFlyZone], xyz: np.ndarray) -> np.nd
     return out
 
 
-def no_fly_depth(zones: Sequence[NoFlyZone], xyz: np.ndarray) -> np.ndarray:
-    """(...) metres inside the deepest no-fly zone (horizontally, or below its top)."""
+def no_fly_depth(zones: Sequence[NoFlyZone], xyz: np.ndarray, out=None, ws=None) -> np.ndarray:
+    """(...) metres inside the deepest no-fly zone (horizontally, or below its top); ``out``
+    and ``ws`` as for :func:`buildings_depth`."""
     p = _points(xyz)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
-    out = np.zeros(p.shape[:-1])
+    out = _zeros(p.shape[:-1], out)
+    t, near, m = _work(ws, p.shape[:-1]) if zones else (None,) * 3
     for zone in zones:
         cx, cy = zone.center_m
         r = zone.radius_m
-        near = np.abs(x - cx) < r
-        near &= np.abs(y - cy) < r
-        near &= z < zone.top_m
+        np.less(np.abs(np.subtract(x, cx, out=t), out=t), r, out=near)
+        near &= np.less(np.abs(np.subtract(y, cy, out=t), out=t), r, out=m)
+        near &= np.less(z, zone.top_m, out=m)
         if not near.any():
             continue
         xn, yn, zn = x[near], y[near], z[near]
@@ -228,19 +248,43 @@ def sphere_signed_distance(xyz: np.ndarray, center: Sequence[float], radius: flo
     return point_distance(xyz, center) - radius
 
 
-def threat_distances(threats: Sequence[Threat], xyz: np.ndarray) -> list[np.ndarray]:
-    """Distance from points (..., 3) to each threat's centre: K arrays (...)."""
+def threat_distances(threats: Sequence[Threat], xyz: np.ndarray, ws=None) -> list[np.ndarray]:
+    """Distance from points (..., 3) to each threat's centre: K arrays (...); with a
+    :class:`psoba.workspace.Workspace` ``ws``, work arrays of it (the same values)."""
     p = _points(xyz)
-    return [point_distance(p, t.center_m) for t in threats]
+    if ws is None:
+        return [point_distance(p, t.center_m) for t in threats]
+    shape, out = p.shape[:-1], []
+    t2 = ws.get("thr_t", shape)
+    for k, th in enumerate(threats):  # √((x − cx)² + (y − cy)² + (z − cz)²), as point_distance
+        d = ws.get(f"thr_{k}", shape)
+        for axis, c in enumerate(th.center_m):
+            q = d if axis == 0 else t2
+            np.subtract(p[..., axis], c, out=q)
+            np.multiply(q, q, out=q)
+            if axis:
+                np.add(d, q, out=d)
+        out.append(np.sqrt(d, out=d))
+    return out
 
 
-def threats_depth(radii: Sequence[float], distances: Sequence[np.ndarray], shape) -> np.ndarray:
-    """(``shape``) metres inside the deepest threat radius, from :func:`threat_distances`."""
+def threats_depth(
+    radii: Sequence[float],
+    distances: Sequence[np.ndarray],
+    shape,
+    out: np.ndarray | None = None,
+    tmp: np.ndarray | None = None,
+) -> np.ndarray:
+    """(``shape``) metres inside the deepest threat radius, from :func:`threat_distances`
+    (written into ``out`` when given; ``tmp``: a work array of the same shape)."""
     # an elementwise maximum over the few threats: a reduction along a short trailing axis is
     # the slowest way NumPy has to do it (same result)
-    out = np.zeros(shape)
+    if out is None:
+        out = np.zeros(shape)
+    else:
+        out[...] = 0.0
     for d, r in zip(distances, radii, strict=True):
-        np.maximum(out, r - d, out=out)
+        np.maximum(out, np.subtract(r, d, out=tmp), out=out)
     return out
 
 

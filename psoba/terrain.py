@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
+from .workspace import FRESH, Workspace
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,18 +146,47 @@ class Terrain:
         #             = h00 + tx(h10−h00) + ty(h01−h00) + tx·ty(h11−h10−h01+h00)
         return c[..., 0] + tx * (c[..., 1] + ty * c[..., 3]) + ty * c[..., 2]
 
-    def height_and_slope(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def height_and_slope(
+        self, xy: np.ndarray, ws: Workspace = FRESH
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Height and |∇H| (metres per metre) at points (..., ≥2), from one lookup of the cell.
 
         With H = c0 + tx·c1 + ty·c2 + tx·ty·c3 in the cell: ∂H/∂x = (c1 + ty·c3)/dx and
-        ∂H/∂y = (c2 + tx·c3)/dy, the same derivatives as :meth:`gradient`.
+        ∂H/∂y = (c2 + tx·c3)/dy, the same derivatives as :meth:`gradient`. ``ws``: where the
+        work arrays and the two results are kept (psoba.workspace; fresh arrays by default).
         """
-        i, j, tx, ty = self._cell(xy)
-        c = self._coef[j * (self.shape[1] - 1) + i]
-        c3 = c[..., 3]
-        a = c[..., 1] + ty * c3  # ∂H/∂tx, shared by the height and the slope
-        h = c[..., 0] + tx * a + ty * c[..., 2]
-        return h, np.hypot(a / self.dx_m, (c[..., 2] + tx * c3) / self.dy_m)
+        p = np.asarray(xy, dtype=np.float64)
+        shape = p.shape[:-1]
+        ny, nx = self.shape
+        tx, ty = ws.get("ter_tx", shape), ws.get("ter_ty", shape)
+        i, j = ws.get("ter_i", shape, np.intp), ws.get("ter_j", shape, np.intp)
+        for f, k, q, o, d, n in (
+            (tx, i, 0, self.x0_m, self.dx_m, nx),
+            (ty, j, 1, self.y0_m, self.dy_m, ny),
+        ):
+            # f = clip((p − o)/d, 0, n − 1), k = min(int(f), n − 2), f −= k: as _cell
+            np.subtract(p[..., q], o, out=f)
+            np.divide(f, d, out=f)
+            np.maximum(f, 0.0, out=f)
+            np.minimum(f, n - 1.0, out=f)
+            np.copyto(k, f, casting="unsafe")  # truncation, as astype
+            np.minimum(k, n - 2, out=k)
+            np.subtract(f, k, out=f)
+        np.multiply(j, nx - 1, out=j)
+        np.add(j, i, out=j)
+        c = np.take(self._coef, j, axis=0, out=ws.get("ter_c", (*shape, 4)))
+        c0, c1, c2, c3 = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+        a = np.multiply(ty, c3, out=ws.get("ter_a", shape))
+        np.add(c1, a, out=a)  # ∂H/∂tx, shared by the height and the slope
+        h = np.multiply(tx, a, out=ws.get("ter_h", shape))
+        np.add(c0, h, out=h)
+        np.multiply(ty, c2, out=ty)  # ty is not needed after this
+        np.add(h, ty, out=h)
+        np.multiply(tx, c3, out=tx)
+        np.add(c2, tx, out=tx)
+        np.divide(tx, self.dy_m, out=tx)
+        np.divide(a, self.dx_m, out=a)
+        return h, np.hypot(a, tx, out=ws.get("ter_slope", shape))
 
     def clearance(self, xyz: np.ndarray) -> np.ndarray:
         """Height above the terrain (metres, negative underground) of points (..., 3): (...)."""
