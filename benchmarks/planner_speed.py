@@ -5,8 +5,11 @@ Runs, in one process on this machine, on the ``paper`` scene with the paper's bu
 - our PSOBA (and our BA, for reference), the whole population's cost in one vectorised call;
 - NiaPy's ``BatAlgorithm`` and ``HybridBatAlgorithm`` (Fister's DE-hybrid bat) with the same
   population and iterations, calling our cost one path at a time, the way such libraries are used;
-and prints the median wall time of each over ``--runs`` seeds, each one's median final cost, and
-the ratios. NiaPy is in the ``bench`` extra: ``pip install '.[bench]'``.
+and prints the median wall time of each over ``--runs`` seeds, each one's median final cost, the
+ratios, and the machine and its load. Ours runs as every plan does (``plan``: the optimiser calls
+the objective with one BLAS thread); NiaPy calls the same ``CostModel`` as it is, path by path.
+PSOBA evaluates more paths than BA for the same population and iterations (a local-search bat
+asks for two). NiaPy is in the ``bench`` extra: ``pip install '.[bench]'``.
 
     python benchmarks/planner_speed.py --runs 5
 """
@@ -14,6 +17,8 @@ the ratios. NiaPy is in the ``bench`` extra: ``pip install '.[bench]'``.
 from __future__ import annotations
 
 import argparse
+import os
+import platform
 import statistics
 import time
 
@@ -82,8 +87,11 @@ def main() -> None:
             rows[label] = (statistics.median(ts), statistics.median(costs))
 
     base = rows["ours PSOBA"][0]
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
-        f"scene {args.scene}, population 100, 50 iterations, 50 nodes, median of {args.runs} runs"
+        f"scene {args.scene}, population 100, 50 iterations, 50 nodes, median of {args.runs} runs; "
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, load {load:.2f}"
     )
     for label, (t, c) in rows.items():
         ratio = "" if label == "ours PSOBA" else f"   {compared(t, base)}"

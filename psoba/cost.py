@@ -392,8 +392,9 @@ class CostModel:
                 out=ws.get("man_s", dot.shape, np.bool_),
             )
             if sharp.any():
-                cross = dx[:, a][sharp] * dy[:, b][sharp] - dy[:, a][sharp] * dx[:, b][sharp]
-                phi = np.arctan2(np.abs(cross), dot[sharp])
+                cross = np.multiply(dx[:, a], dy[:, b], out=q)  # on every pair, then picked
+                np.subtract(cross, np.multiply(dy[:, a], dx[:, b], out=t[:, : q.shape[1]]), out=q)
+                phi = np.arctan2(np.abs(cross[sharp]), dot[sharp])
                 rows = np.flatnonzero(sharp) // sharp.shape[1]
                 excess += st * np.bincount(rows, (phi - phi_max) / phi_max, pop)
         seg = v[:, :, k_seg:]

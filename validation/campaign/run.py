@@ -376,6 +376,19 @@ class WorkerPool(ProcessPoolExecutor):
             self.shutdown(wait=True)
 
 
+def local_dask_cluster(workers: int = 2, **kwargs):
+    """A Dask ``LocalCluster`` of ``workers`` single-threaded processes whose nanny does not set
+    ``MALLOC_TRIM_THRESHOLD_`` (its default, 65536, hands every freed block over 128 kB back to
+    the system and so turns each of the planner's large arrays into fresh pages; docs/design.md,
+    "Campaigns"). The nanny's other settings (one BLAS thread) stay."""
+    import dask
+    from distributed import LocalCluster
+
+    unset = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}
+    with dask.config.set(unset):  # the nannies read it when the cluster starts them
+        return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, **kwargs)
+
+
 def make_executor(
     workers: int | None = None, scheduler: str | None = None, tasks: int | None = None
 ) -> tuple[Executor, Callable[[], None]]:
