@@ -6,7 +6,7 @@ Runs, in one process on this machine, on the ``paper`` scene with the paper's bu
 - NiaPy's ``BatAlgorithm`` and ``HybridBatAlgorithm`` (Fister's DE-hybrid bat) with the same
   population and iterations, calling our cost one path at a time, the way such libraries are used;
 and prints the median wall time of each over ``--runs`` seeds, each one's median final cost, the
-ratios, and the machine and its load. Ours runs as every plan does (``plan``: the optimiser calls
+ratios (of wall times, and of CPU times beside them), and the machine and its load. Ours runs as every plan does (``plan``: the optimiser calls
 the objective with one BLAS thread); NiaPy calls the same ``CostModel`` as it is, path by path.
 PSOBA evaluates more paths than BA for the same population and iterations (a local-search bat
 asks for two). NiaPy is in the ``bench`` extra: ``pip install '.[bench]'``.
@@ -47,12 +47,18 @@ def main() -> None:
     rows = {}
     plan(scene, "psoba", rng=0)  # warm caches and imports
     for alg in ("psoba", "ba"):
-        ts, costs = [], []
+        ts, cpus, costs = [], [], []
         for seed in range(args.runs):
+            c = time.process_time()
             p = plan(scene, alg, rng=seed)
+            cpus.append(time.process_time() - c)
             ts.append(p.plan_time_s)
             costs.append(p.cost)
-        rows[f"ours {alg.upper()}"] = (statistics.median(ts), statistics.median(costs))
+        rows[f"ours {alg.upper()}"] = (
+            statistics.median(ts),
+            statistics.median(cpus),
+            statistics.median(costs),
+        )
 
     try:
         from niapy.algorithms.basic import BatAlgorithm
@@ -76,26 +82,30 @@ def main() -> None:
             ("NiaPy BatAlgorithm", BatAlgorithm),
             ("NiaPy HybridBatAlgorithm", HybridBatAlgorithm),
         ):
-            ts, costs = [], []
+            ts, cpus, costs = [], [], []
             for seed in range(args.runs):
                 algo = cls(population_size=100, loudness=0.97, pulse_rate=0.3, seed=seed)
                 task = Task(problem=PathCost(), max_iters=50)
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 _, best = algo.run(task)
                 ts.append(time.perf_counter() - t)
+                cpus.append(time.process_time() - c)
                 costs.append(best)
-            rows[label] = (statistics.median(ts), statistics.median(costs))
+            rows[label] = (statistics.median(ts), statistics.median(cpus), statistics.median(costs))
 
-    base = rows["ours PSOBA"][0]
+    base, base_cpu = rows["ours PSOBA"][:2]
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     print(
         f"scene {args.scene}, population 100, 50 iterations, 50 nodes, median of {args.runs} runs; "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, load {load:.2f}"
     )
-    for label, (t, c) in rows.items():
-        ratio = "" if label == "ours PSOBA" else f"   {compared(t, base)}"
-        print(f"  {label:26s} {t:7.3f} s   final cost {c:8.3f}{ratio}")
+    print("  (wall time; CPU time of the process beside it, which others' load disturbs less)")
+    for label, (t, cpu, c) in rows.items():
+        ratio = (
+            "" if label == "ours PSOBA" else f"   {compared(t, base)} (CPU {cpu / base_cpu:.2f}×)"
+        )
+        print(f"  {label:26s} {t:7.3f} s (CPU {cpu:6.3f} s)   final cost {c:8.3f}{ratio}")
 
 
 if __name__ == "__main__":

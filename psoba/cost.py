@@ -50,6 +50,7 @@ from .bspline import SplineBasis
 from .constraints import Obstacles
 from .errors import InputError, is_whole, require_numbers
 from .manoeuvre import (  # the angles of Eqs. 5–7 live there; re-exported for callers of cost
+    chord_excess,
     pitch_angles,
     plane_spacing_m,
     segment_lengths,
@@ -183,9 +184,8 @@ class CostModel:
         require_numbers(self, ("obstacle_margin_m",), label="cost")
         m = self.obstacle_margin_m
         object.__setattr__(self, "_obstacles", Obstacles(self.scene, m) if m else self.scene)
-        s = np.asarray(self.scene.mission.takeoff_m)
-        g = np.asarray(self.scene.mission.landing_m)
-        L0 = float(np.linalg.norm(g - s))
+        mission = self.scene.mission
+        L0 = float(np.linalg.norm(np.subtract(mission.landing_m, mission.takeoff_m)))
         object.__setattr__(self, "L0", L0)
         object.__setattr__(self, "ell", L0 / 100.0)
         n_samples = self.samples
@@ -204,8 +204,7 @@ class CostModel:
         n_ctrl = self.n_nodes + 2
         object.__setattr__(self, "basis", SplineBasis.build(n_ctrl, self.degree, n_samples))
         per_seg = max(2, math.ceil(n_samples / (n_ctrl - 1)))
-        tt = np.linspace(0.0, 1.0, per_seg, endpoint=False)
-        object.__setattr__(self, "_t", tt)
+        object.__setattr__(self, "_t", np.linspace(0.0, 1.0, per_seg, endpoint=False))
         Bn = SplineBasis.at(n_ctrl, self.degree, SplineBasis.greville(n_ctrl, self.degree))
         Bn.setflags(write=False)
         object.__setattr__(self, "_B_nodes", Bn)
@@ -259,14 +258,11 @@ class CostModel:
     ) -> dict[str, np.ndarray]:
         """Per-sample depths (pop, S) of every hard constraint, and the clearance.
 
-        ``spacing_m`` (pop, S): each sample's own spacing, the longer of its two chords
-        (horizontally); when
-        given, each sample must clear the terrain by the required clearance plus
-        ½·spacing·|∇H| there, what the terrain can rise before the next sample (to first order),
-        so that a path cannot dip below the clearance where no sample looks. The five depths are
-        views into one (5, pop, S) array under ``depth``, so the penalties and the feasibility
-        test reduce them in one pass each. ``ws``: where the arrays are kept (fresh by default).
-        """
+        ``spacing_m`` (pop, S): each sample's spacing, the longer of its two chords horizontally;
+        when given, each sample must clear the terrain by d_min plus ½·spacing·|∇H| there (what
+        the terrain can rise, to first order, before the next sample). The five depths are views
+        into one (5, pop, S) array, ``depth``. ``ws``: where the arrays are kept (fresh ones by
+        default)."""
         sc, obs = self.scene, self._obstacles
         shape = pts.shape[:-1]
         dist = geo.threat_distances(sc.threats, pts, ws)
@@ -310,8 +306,7 @@ class CostModel:
         w = ws.get("w", shape)
         w[..., 0] = w[..., -1] = 0.0
         np.add(seg[..., :-1], seg[..., 1:], out=w[..., 1:-1])
-        w *= 0.5
-        return spacing, w
+        return spacing, np.multiply(w, 0.5, out=w)
 
     def penalties(self, pts: np.ndarray, ws: Workspace = FRESH) -> dict[str, np.ndarray]:
         """P of every hard constraint on samples (pop, S, 3): the depth integrated along the path,
@@ -341,66 +336,20 @@ class CostModel:
         return self.params.manoeuvre_penalty * self.manoeuvre_excess(paths)
 
     def manoeuvre_excess(self, paths: np.ndarray, ws: Workspace = FRESH) -> np.ndarray:
-        """J_man / λ (pop,), the excess over Eqs. 5–7. On the curve, the pitch is read on every
-        chord and on the tangents at S and E (where the steepest tangent often is, and which no
-        chord reaches); the turn of chord j against
-        chord j + per_span, one knot span ahead (away from the ends a span of the curve is about
-        one segment Δ long; the plan and the checks measure over Δ of arc exactly,
-        psoba/manoeuvre.py), for every fourth chord j (weighing four). Angles are computed only
-        where a limit is exceeded; elsewhere their tangents and cosines decide.
-        """
+        """J_man / λ (pop,), the excess over Eqs. 5–7 (``manoeuvre.chord_excess``). On the curve
+        the pitch is read on every chord and on the tangents at S and E (which no chord reaches),
+        the turn of chord j against chord j + per_span, one knot span (about one segment Δ; the
+        plan and the checks measure over Δ of arc exactly), for every fourth chord j."""
         pr = self.params
         pop, n_ctrl = paths.shape[0], paths.shape[1]
-        phi_max = math.radians(pr.max_turn_deg)
-        theta_max = math.radians(pr.max_pitch_deg)
         c, r = (1.0 / self.per_span, self.per_span) if self.smooth else (1.0, 1)
         # one matrix product for the whole population: (3, pop, vectors), rows contiguous
         a3 = ws.get("man_in", (3, pop, n_ctrl))
         np.copyto(a3, paths.transpose(2, 0, 1))
         op = self._man_op
         v = np.matmul(a3.reshape(3 * pop, n_ctrl), op, out=ws.get("man_v", (3 * pop, op.shape[1])))
-        v = v.reshape(3, pop, -1)
         k_end, k_seg = self._man_split
-        dx, dy, dz = v[0, :, :k_end], v[1, :, :k_end], v[2, :, :k_end]  # the chords (pop, K−1)
-        h2 = np.multiply(dx, dx, out=ws.get("man_h2", dx.shape))
-        t = np.multiply(dy, dy, out=ws.get("man_t", dx.shape))
-        h2 = np.add(h2, t, out=h2)
-        excess = np.zeros(pop)
-        tan2 = math.tan(theta_max) ** 2
-        for z, hh in ((dz, h2), (v[2, :, k_end:k_seg], np.sum(v[:2, :, k_end:k_seg] ** 2, axis=0))):
-            zz = np.multiply(z, z, out=ws.get("man_zz", z.shape))  # the chords, the end tangents
-            steep = np.greater(
-                zz,
-                np.multiply(hh, tan2, out=t[:, : z.shape[1]]),
-                out=ws.get("man_b", z.shape, np.bool_),
-            )
-            if steep.any():
-                theta = np.arctan2(np.abs(z[steep]), np.sqrt(hh[steep]))
-                rows = np.flatnonzero(steep) // steep.shape[1]
-                excess += np.bincount(rows, (theta - theta_max) / theta_max, pop)
-        if pr.max_turn_deg < 180 and dx.shape[1] > r:
-            st = max(1, r // 4)  # a turn every quarter span: it changes slowly along the curve
-            a = slice(0, -r, st)
-            b = slice(r, None, st)
-            dot = np.multiply(dx[:, a], dx[:, b], out=ws.get("man_dot", dx[:, a].shape))
-            q = np.multiply(dy[:, a], dy[:, b], out=ws.get("man_q", dot.shape))
-            np.add(dot, q, out=dot)
-            np.sqrt(np.multiply(h2[:, a], h2[:, b], out=q), out=q)
-            sharp = np.less(
-                dot,
-                np.multiply(q, math.cos(phi_max), out=q),
-                out=ws.get("man_s", dot.shape, np.bool_),
-            )
-            if sharp.any():
-                cross = np.multiply(dx[:, a], dy[:, b], out=q)  # on every pair, then picked
-                np.subtract(cross, np.multiply(dy[:, a], dx[:, b], out=t[:, : q.shape[1]]), out=q)
-                phi = np.arctan2(np.abs(cross[sharp]), dot[sharp])
-                rows = np.flatnonzero(sharp) // sharp.shape[1]
-                excess += st * np.bincount(rows, (phi - phi_max) / phi_max, pop)
-        seg = v[:, :, k_seg:]
-        lengths = np.sqrt(np.sum(seg * seg, axis=0))
-        short = np.maximum(pr.min_segment_m - lengths, 0.0).sum(-1) / pr.min_segment_m
-        return c * excess + short
+        return chord_excess(v.reshape(3, pop, -1), k_end, k_seg, pr, r, c, ws)
 
     # ------------------------------------------------------------ the terms
     def terms(self, paths: np.ndarray, violation: bool = False) -> dict[str, np.ndarray]:

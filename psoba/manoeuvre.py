@@ -33,6 +33,7 @@ from scipy.interpolate import BSpline
 from scipy.optimize import minimize_scalar
 
 from .bspline import SplineBasis, clamped_knots
+from .workspace import FRESH
 
 _TANGENT_CHORD = 1e-7  # the chord laid along each steepest tangent, as a share of the length
 
@@ -82,6 +83,62 @@ def windowed_turns(points: np.ndarray, spacing_m: float) -> np.ndarray:
     ahead = np.take_along_axis(a, k[..., None], axis=-2)
     phi = np.where(valid, _angle(a, ahead), 0.0)
     return phi.reshape(*shape, n_ch)
+
+
+def chord_excess(
+    v: np.ndarray, k_end: int, k_seg: int, pr, r: int, c: float, ws=FRESH
+) -> np.ndarray:
+    """J_man / λ (pop,) from the vectors (3, pop, K) of :class:`psoba.cost.CostModel`'s
+    manoeuvre operator: the chords (``[:k_end]``), the end tangents (``[k_end:k_seg]``) and
+    Eq. 7's segments (``[k_seg:]``); ``pr`` the CostParams, ``r`` the chords a turn looks
+    ahead, ``c`` the weight of a chord; ``ws`` where the work arrays are kept. The pitch is read
+    on every chord and tangent, the turn of chord j against chord j + r for every r/4-th chord
+    (weighing r/4); angles only where a limit is exceeded (elsewhere tangents and cosines
+    decide).
+    """
+    pop = v.shape[1]
+    phi_max = math.radians(pr.max_turn_deg)
+    theta_max = math.radians(pr.max_pitch_deg)
+    dx, dy, dz = v[0, :, :k_end], v[1, :, :k_end], v[2, :, :k_end]  # the chords (pop, K−1)
+    h2 = np.multiply(dx, dx, out=ws.get("man_h2", dx.shape))
+    t = np.multiply(dy, dy, out=ws.get("man_t", dx.shape))
+    h2 = np.add(h2, t, out=h2)
+    excess = np.zeros(pop)
+    tan2 = math.tan(theta_max) ** 2
+    for z, hh in ((dz, h2), (v[2, :, k_end:k_seg], np.sum(v[:2, :, k_end:k_seg] ** 2, axis=0))):
+        zz = np.multiply(z, z, out=ws.get("man_zz", z.shape))  # the chords, the end tangents
+        steep = np.greater(
+            zz,
+            np.multiply(hh, tan2, out=t[:, : z.shape[1]]),
+            out=ws.get("man_b", z.shape, np.bool_),
+        )
+        if steep.any():
+            theta = np.arctan2(np.abs(z[steep]), np.sqrt(hh[steep]))
+            rows = np.flatnonzero(steep) // steep.shape[1]
+            excess += np.bincount(rows, (theta - theta_max) / theta_max, pop)
+    if pr.max_turn_deg < 180 and dx.shape[1] > r:
+        st = max(1, r // 4)  # a turn every quarter span: it changes slowly along the curve
+        a = slice(0, -r, st)
+        b = slice(r, None, st)
+        dot = np.multiply(dx[:, a], dx[:, b], out=ws.get("man_dot", dx[:, a].shape))
+        q = np.multiply(dy[:, a], dy[:, b], out=ws.get("man_q", dot.shape))
+        np.add(dot, q, out=dot)
+        np.sqrt(np.multiply(h2[:, a], h2[:, b], out=q), out=q)
+        sharp = np.less(
+            dot,
+            np.multiply(q, math.cos(phi_max), out=q),
+            out=ws.get("man_s", dot.shape, np.bool_),
+        )
+        if sharp.any():
+            cross = np.multiply(dx[:, a], dy[:, b], out=q)  # on every pair, then picked
+            np.subtract(cross, np.multiply(dy[:, a], dx[:, b], out=t[:, : q.shape[1]]), out=q)
+            phi = np.arctan2(np.abs(cross[sharp]), dot[sharp])
+            rows = np.flatnonzero(sharp) // sharp.shape[1]
+            excess += st * np.bincount(rows, (phi - phi_max) / phi_max, pop)
+    seg = v[:, :, k_seg:]
+    lengths = np.sqrt(np.sum(seg * seg, axis=0))
+    short = np.maximum(pr.min_segment_m - lengths, 0.0).sum(-1) / pr.min_segment_m
+    return c * excess + short
 
 
 def plane_spacing_m(scene, n_nodes: int) -> float:
