@@ -103,7 +103,9 @@ def main() -> None:
     print("  (wall time; CPU time of the process beside it, which others' load disturbs less)")
     for label, (t, cpu, c) in rows.items():
         ratio = (
-            "" if label == "ours PSOBA" else f"   {compared(t, base)} (CPU {cpu / base_cpu:.2f}×)"
+            ""
+            if label == "ours PSOBA"
+            else f"   {compared(t, base)} (CPU time {cpu / base_cpu:.2f}× PSOBA's)"
         )
         print(f"  {label:26s} {t:7.3f} s (CPU {cpu:6.3f} s)   final cost {c:8.3f}{ratio}")
 
