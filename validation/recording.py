@@ -18,7 +18,9 @@ Entity tree (``docs/design.md``, "Files a run writes"):
     events/<id>            the same as named moments (validation.recording_events)
     flight/dispersions/…   with --dispersions: every dispersed track, their spread about the
                            reference, the worst flight in full (validation.recording_dispersions)
-One explicit ``RecordingStream``, whole series sent with ``send_columns``. The file is written
+One explicit ``RecordingStream``, whole series sent with ``send_columns`` at the rates of
+``validation.recording_rate`` (full rate around every moment that matters, thinned within a
+stated tolerance elsewhere; ``validation.recording_series`` writes them). The file is written
 under a temporary name and renamed when complete.
 """
 
@@ -30,22 +32,33 @@ from pathlib import Path
 
 import numpy as np
 
-from flightsim.trajectory import cross_track
-
 from .pipeline import Outcome
 from .recording_dispersions import dispersion_views, write_dispersions
 from .recording_events import log_violations, violation_views
-from .recording_nav import has_navigation, navigation_views, write_navigation
+from .recording_nav import has_navigation, navigation_views
+from .recording_series import write_series
 
 APP_ID = "psoba-flight"
 MAX_MESH_NODES = 250  # per side; larger terrains are decimated for the viewer
 
 
-def _colours(values: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
-    from matplotlib import colormaps
+# matplotlib's "terrain" and "RdYlGn" colour maps as their anchors (position, r, g, b in 0..1),
+# interpolated linearly as matplotlib does: the same colours without importing matplotlib
+_RDYLGN = ((0.647, 0.0, 0.149), (0.843, 0.188, 0.153), (0.957, 0.427, 0.263), (0.992, 0.682, 0.38),
+           (0.996, 0.878, 0.545), (1.0, 1.0, 0.749), (0.851, 0.937, 0.545), (0.651, 0.851, 0.416),
+           (0.4, 0.741, 0.388), (0.102, 0.596, 0.314), (0.0, 0.408, 0.216))  # fmt: skip
+COLOUR_MAPS = {
+    "terrain": ((0.0, 0.2, 0.2, 0.6), (0.15, 0.0, 0.6, 1.0), (0.25, 0.0, 0.8, 0.4),
+                (0.5, 1.0, 1.0, 0.6), (0.75, 0.5, 0.36, 0.33), (1.0, 1.0, 1.0, 1.0)),
+    "RdYlGn": tuple((i / 10, *c) for i, c in enumerate(_RDYLGN)),
+}  # fmt: skip
 
-    v = np.clip((values - lo) / max(hi - lo, 1e-9), 0.0, 1.0)
-    return (colormaps[cmap](v)[:, :3] * 255).astype(np.uint8)
+
+def _colours(values: np.ndarray, lo: float, hi: float, cmap: str) -> np.ndarray:
+    v = np.clip((np.asarray(values, float) - lo) / max(hi - lo, 1e-9), 0.0, 1.0)
+    anchors = np.array(COLOUR_MAPS[cmap])
+    rgb = [np.interp(v, anchors[:, 0], anchors[:, 1 + k]) for k in range(3)]
+    return (np.column_stack(rgb) * 255).astype(np.uint8)
 
 
 def _terrain_mesh(terrain):
@@ -283,7 +296,6 @@ def write_recording(path: Path, o: Outcome) -> Path:
         # ------------------------------------------------------------ flight
         if log is not None and len(log.t):
             t = log.t
-            times = [rr.TimeColumn("sim_time", duration=t)]
             clear = log.clearance
             step = max(1, len(t) // 3000)
             pts = log.pos[::step]
@@ -306,61 +318,7 @@ def write_recording(path: Path, o: Outcome) -> Path:
                 ),
                 static=True,
             )
-            from flightsim.frames import attitude_enu
-
-            # roll/pitch/yaw (ENU/FLU) back to JSBSim's NED angles for the one composition we trust
-            quat = attitude_enu(
-                log.att[:, 0], -log.att[:, 1], np.pi / 2 - log.att[:, 2]
-            ).as_quat()  # x, y, z, w
-            rec.send_columns(
-                "flight/vehicle",
-                indexes=times,
-                columns=rr.Transform3D.columns(translation=log.pos, quaternion=quat),
-            )
-            size = max(0.45, sc.terrain.width_m / 400)  # drawn larger than life on a large scene
-            rec.log(
-                "flight/vehicle/body",
-                rr.Boxes3D(half_sizes=[(size, size, size / 5)], colors=[(20, 20, 20)]),
-                static=True,
-            )
-            rec.log(
-                "flight/vehicle/heading",
-                rr.Arrows3D(vectors=[(2 * size, 0, 0)], colors=[(255, 0, 0)]),
-                static=True,
-            )
-            rec.send_columns(
-                "flight/setpoint",
-                indexes=times,
-                columns=rr.Points3D.columns(positions=log.pos_sp, radii=np.full(len(t), size / 2)),
-            )
-            xt = cross_track(log.reference, log.pos)
-            series = {
-                "metrics/clearance/flown": clear,
-                "metrics/altitude_agl/flown": clear,
-                "metrics/tilt/flown": np.degrees(log.tilt),
-                "metrics/speed/flown": np.linalg.norm(log.vel, axis=1),
-                "metrics/speed/reference": np.linalg.norm(log.vel_sp, axis=1),
-                "metrics/cross_track/error": xt,
-            }
-            for ent, check_id in (
-                ("metrics/clearance/limit", "flown_terrain_clearance"),
-                ("metrics/tilt/limit", "flown_tilt"),
-                ("metrics/cross_track/limit", "cross_track"),
-                ("metrics/altitude_agl/ceiling", "flown_ceiling"),
-            ):
-                if check_id in limit and math.isfinite(limit[check_id]):
-                    series[ent] = np.full(len(t), limit[check_id])
-            for i, name in enumerate(("FR", "AL", "FL", "AR")):
-                series[f"metrics/esc/{name}"] = log.esc[:, i]
-            if np.isfinite(log.battery_soc).any():
-                series["metrics/battery/soc"] = log.battery_soc
-                series["metrics/battery/voltage_v"] = log.battery_v
-                series["metrics/battery/current_a"] = log.battery_a
-                series["metrics/battery/power_w"] = log.battery_v * log.battery_a
-            for ent, values in series.items():
-                rec.send_columns(ent, indexes=times, columns=rr.Scalars.columns(scalars=values))
-            if nav:
-                write_navigation(rec, log, size)
+            write_series(rec, o, limit)  # flight/vehicle, setpoint, metrics, navigation
         log_violations(rec, o)  # markers, text entries, named moments (recording_events)
         write_dispersions(rec, o)  # flight/dispersions/…: every dispersed track, the worst
         rec.flush()

@@ -6,8 +6,10 @@ spread about the reference, and the worst flight in full.
     flight/dispersions/envelope           static LineStrips3D: the bounds of the flights'
                                           deviation from the reference at each station, and a
                                           cross-bar at each (see :func:`spread`)
-    flight/dispersions/worst/path         static LineStrips3D: the worst flight's track at the
-                                          log's rate, coloured by terrain clearance
+    flight/dispersions/worst/path         static LineStrips3D: the worst flight's track,
+                                          coloured by terrain clearance; it and the worst
+                                          flight's series below thinned as the nominal's
+                                          (``validation.recording_rate``)
     flight/dispersions/worst/vehicle      ``sim_time`` Transform3D (and a static body box)
     metrics/clearance/worst_dispersion    ``sim_time`` Scalars: the worst flight's clearance
     metrics/cross_track/worst_dispersion  ``sim_time`` Scalars: its cross-track error
@@ -134,6 +136,8 @@ def write_dispersions(rec, o) -> None:
     from flightsim.trajectory import cross_track
 
     from .recording import _colours
+    from .recording_rate import near, thin
+    from .recording_series import TOLERANCE, send
 
     sc, block = o.scene, r.block
     flyable = {f["index"]: f["flyable"] for f in block["flights"]}
@@ -187,38 +191,38 @@ def write_dispersions(rec, o) -> None:
     tr = r.tracks.get(w["index"])
     if tr is not None and len(tr["t"]) >= 2:
         t, pos, clear = tr["t"], tr["pos"], tr["clearance"]
-        times = [rr.TimeColumn("sim_time", duration=t)]
+        xt = cross_track(ref, pos) if ref is not None else None
+        # thinned as the nominal flight is (validation.recording_rate), at full rate about its
+        # closest approach, its largest cross-track error and its ends
+        when = [t[0], t[-1], t[int(np.argmin(clear))]]
+        when += [t[int(np.argmax(xt))]] if xt is not None else []
+        full = near(t, when)
         d_min = sc.airspace.min_clearance_m
-        segs = np.stack([pos[:-1], pos[1:]], axis=1)
-        rec.log(
-            "flight/dispersions/worst/path",
-            rr.LineStrips3D(segs, colors=_colours(clear[:-1], 0.0, 2 * max(d_min, 1.0), "RdYlGn")),
-            static=True,
-        )
         att = tr["att"]
         quat = attitude_enu(att[:, 0], -att[:, 1], np.pi / 2 - att[:, 2]).as_quat()
-        rec.send_columns(
-            "flight/dispersions/worst/vehicle",
-            indexes=times,
-            columns=rr.Transform3D.columns(translation=pos, quaternion=quat),
+        tol = [TOLERANCE["position"]] * 3 + [TOLERANCE["quaternion"]] * 4
+        idx = thin(t, np.column_stack([pos, quat]), tol, full)
+        segs = np.stack([pos[idx][:-1], pos[idx][1:]], axis=1)
+        rec.log(
+            "flight/dispersions/worst/path",
+            rr.LineStrips3D(
+                segs, colors=_colours(clear[idx][:-1], 0.0, 2 * max(d_min, 1.0), "RdYlGn")
+            ),
+            static=True,
         )
+        send(rec, "flight/dispersions/worst/vehicle", t, idx, archetype=rr.Transform3D,
+             translation=pos, quaternion=quat)  # fmt: skip
         size = max(0.45, width / 400)
         rec.log(
             "flight/dispersions/worst/vehicle/body",
             rr.Boxes3D(half_sizes=[(size, size, size / 5)], colors=[(200, 40, 40)]),
             static=True,
         )
-        rec.send_columns(
-            "metrics/clearance/worst_dispersion",
-            indexes=times,
-            columns=rr.Scalars.columns(scalars=clear),
-        )
-        if ref is not None:
-            rec.send_columns(
-                "metrics/cross_track/worst_dispersion",
-                indexes=times,
-                columns=rr.Scalars.columns(scalars=cross_track(ref, pos)),
-            )
+        idx = thin(t, clear, TOLERANCE["clearance"], full)
+        send(rec, "metrics/clearance/worst_dispersion", t, idx, scalars=clear)
+        if xt is not None:
+            idx = thin(t, xt, TOLERANCE["cross_track"], full)
+            send(rec, "metrics/cross_track/worst_dispersion", t, idx, scalars=xt)
     from .dispersions import worst_words
 
     lo, hi = block["ci95"]

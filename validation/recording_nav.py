@@ -21,6 +21,8 @@ import numpy as np
 
 AXES = ("east", "north", "up")
 UNITS = {"position": "m", "velocity": "m/s", "attitude": "deg"}
+# how far a thinned series may stray from every full-rate sample (validation.recording_rate)
+TOLERANCE = {"position": 0.02, "velocity": 0.01, "attitude": 0.02, "nees": 0.5}  # m, m/s, deg, -
 COLOURS = ((220, 60, 60), (60, 170, 60), (60, 100, 230))  # per axis; the band in a paler tint
 
 
@@ -52,46 +54,52 @@ def errors(log) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     }
 
 
-def write_navigation(rec, log, size: float) -> None:
+def write_navigation(rec, log, size: float, full: np.ndarray | None = None) -> dict[str, int]:
     """Log the estimated track, its 3σ ellipsoid and the errors with their bands into ``rec``;
-    ``size`` is the drawn vehicle's size (m)."""
+    ``size`` is the drawn vehicle's size (m), ``full`` the samples logged at full rate
+    (``validation.recording_rate``; default none). Returns the rows logged per entity."""
     import rerun as rr
 
-    times = [rr.TimeColumn("sim_time", duration=log.t)]
-    step = max(1, len(log.t) // 3000)
+    from .recording_rate import ELLIPSOID_S, periodic, thin
+    from .recording_series import send
+
+    t = log.t
+    full = np.zeros(len(t), bool) if full is None else full
+    rows: dict[str, int] = {}
+    step = max(1, len(t) // 3000)
     rec.log(
         "flight/estimate",
         rr.LineStrips3D([log.est_pos[::step]], colors=[(255, 150, 0)], labels=["estimate"]),
         static=True,
     )
-    half = np.nan_to_num(3.0 * log.est_sigma_pos, nan=0.0)
-    rec.send_columns(
-        "flight/estimate/uncertainty",
-        indexes=times,
-        columns=rr.Ellipsoids3D.columns(
-            centers=log.est_pos, half_sizes=np.maximum(half, size / 10)
-        ),
-    )
+    half = np.maximum(np.nan_to_num(3.0 * log.est_sigma_pos, nan=0.0), size / 10)
+    rows["flight/estimate/uncertainty"] = send(
+        rec, "flight/estimate/uncertainty", t, periodic(t, ELLIPSOID_S, full),
+        archetype=rr.Ellipsoids3D, centers=log.est_pos, half_sizes=half,
+    )  # fmt: skip
     for q, (err, sigma) in errors(log).items():
         for i, axis in enumerate(AXES):
             r, g, b = COLOURS[i]
             pale = (int((r + 510) / 3), int((g + 510) / 3), int((b + 510) / 3))
-            for part, label, values, colour in (
-                ("error", "error", err[:, i], (r, g, b)),
-                ("plus_3sigma", "+3σ", 3.0 * sigma[:, i], pale),
-                ("minus_3sigma", "−3σ", -3.0 * sigma[:, i], pale),
+            band = thin(t, 3.0 * sigma[:, i], TOLERANCE[q], full)  # the same for + and −
+            for part, label, values, colour, idx in (
+                ("error", "error", err[:, i], (r, g, b), thin(t, err[:, i], TOLERANCE[q], full)),
+                ("plus_3sigma", "+3σ", 3.0 * sigma[:, i], pale, band),
+                ("minus_3sigma", "−3σ", -3.0 * sigma[:, i], pale, band),
             ):
                 ent = f"navigation/{q}/{axis}/{part}"
                 line = rr.SeriesLines(colors=[colour], names=[f"{axis} {label}"])
                 rec.log(ent, line, static=True)
-                rec.send_columns(ent, indexes=times, columns=rr.Scalars.columns(scalars=values))
+                rows[ent] = send(rec, ent, t, idx, scalars=values)
     nav = log.nav_summary()
     lo, hi = nav["nees_bounds"]
-    for part, values, colour in (
-        ("value", log.nees, (40, 40, 40)),
-        ("lower", np.full(len(log.t), lo), (150, 150, 150)),
-        ("upper", np.full(len(log.t), hi), (150, 150, 150)),
+    ends = np.array([0, len(t) - 1]) if len(t) > 1 else np.array([0])
+    for part, values, colour, idx in (
+        ("value", log.nees, (40, 40, 40), thin(t, log.nees, TOLERANCE["nees"], full)),
+        ("lower", np.full(len(t), lo), (150, 150, 150), ends),
+        ("upper", np.full(len(t), hi), (150, 150, 150), ends),
     ):
         ent = f"navigation/nees/{part}"
         rec.log(ent, rr.SeriesLines(colors=[colour], names=[f"NEES {part}"]), static=True)
-        rec.send_columns(ent, indexes=times, columns=rr.Scalars.columns(scalars=values))
+        rows[ent] = send(rec, ent, t, idx, scalars=values)
+    return rows
