@@ -27,6 +27,14 @@ import numpy as np
 from .errors import DemError
 
 BUILTIN_DEMS = ("jacksboro",)
+
+
+def sample_dem_path() -> Path:
+    """matplotlib's sample DEM (``mpl-data/sample_data``), found without importing matplotlib."""
+    from importlib.util import find_spec
+
+    root = Path(find_spec("matplotlib").origin).parent
+    return root / "mpl-data" / "sample_data" / "jacksboro_fault_dem.npz"
 MIN_PLAUSIBLE_M = -450.0  # the Dead Sea shore
 MAX_PLAUSIBLE_M = 8900.0  # above Everest
 FORMATS = ".tif, .tiff, .hgt, .asc or .npz"
@@ -117,11 +125,9 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
                 f"unknown built-in DEM {spec!r}; the built-in DEMs are "
                 + ", ".join(f"builtin:{n}" for n in BUILTIN_DEMS)
             )
-        from matplotlib import cbook
-
         try:
-            data = cbook.get_sample_data("jacksboro_fault_dem.npz")
-        except (OSError, ValueError) as exc:
+            data = np.load(sample_dem_path())
+        except (OSError, ValueError, AttributeError) as exc:
             raise DemError(
                 f"{spec}: matplotlib's sample DEM could not be read ({exc}); reinstall matplotlib"
             ) from None

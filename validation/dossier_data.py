@@ -149,10 +149,12 @@ def flight_arrays(o) -> dict[str, np.ndarray]:
 
 
 def write_flight_data(path: Path, o) -> Path:
-    """Write ``flight.npz`` for ``o`` to ``path`` (compressed; renamed into place when whole)."""
+    """Write ``flight.npz`` for ``o`` to ``path`` (renamed into place when whole). Stored, not
+    deflated: ``real_dem``'s is 1.05 MB written in 2 ms, against 0.82 MB in 72 ms compressed;
+    a run's time matters more than a fifth of a megabyte beside a recording of several."""
     path = Path(path)
     buf = io.BytesIO()
-    np.savez_compressed(buf, **flight_arrays(o))
+    np.savez(buf, **flight_arrays(o))
     tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
     try:
         tmp.write_bytes(buf.getvalue())

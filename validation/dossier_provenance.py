@@ -46,11 +46,11 @@ def sha256_file(path: str | Path) -> str | None:
 def _builtin_dem(spec: str) -> Path | None:
     if spec != "builtin:jacksboro":
         return None
-    from matplotlib import cbook
+    from psoba.dem_formats import sample_dem_path
 
     try:
-        return Path(cbook.get_sample_data("jacksboro_fault_dem.npz", asfileobj=False))
-    except (OSError, ValueError):
+        return sample_dem_path()
+    except AttributeError:  # matplotlib is not installed
         return None
 
 

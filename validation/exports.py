@@ -297,7 +297,8 @@ def _feature(geometry: dict, **properties) -> dict:
 
 def _geo(coords):
     """Coordinates rounded to 1e-8° (about 1 mm) and altitudes to 1 mm."""
-    return [[round(lo, 8), round(la, 8), round(z, 3)] for lo, la, z in coords]
+    c = np.asarray(coords, dtype=float).reshape(-1, 3)
+    return np.column_stack([np.round(c[:, :2], 8), np.round(c[:, 2], 3)]).tolist()
 
 
 def _collection(name: str, features: list) -> dict:
