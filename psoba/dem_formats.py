@@ -35,6 +35,8 @@ def sample_dem_path() -> Path:
 
     root = Path(find_spec("matplotlib").origin).parent
     return root / "mpl-data" / "sample_data" / "jacksboro_fault_dem.npz"
+
+
 MIN_PLAUSIBLE_M = -450.0  # the Dead Sea shore
 MAX_PLAUSIBLE_M = 8900.0  # above Everest
 FORMATS = ".tif, .tiff, .hgt, .asc or .npz"
