@@ -20,8 +20,8 @@ time of every stage, each exclusive of the others and of the modules first impor
                 the outputs into place)
 
 then, in the same process after the command, the bare JSBSim time of the same simulated
-duration: ``FGFDMExec.run()`` of the model the flight flew (the same vehicle class, load and
-physics rate), hovering at fixed motor commands, for as many steps as the flight took; and the
+duration: ``FGFDMExec.run()`` of the model the flight flew (``flightsim.parts.make_vehicle`` of
+the scene with the same load and physics rate), hovering at fixed motor commands, for as many steps as the flight took; and the
 ratio flight / bare (target ≤ 1.8×). Also the recording's size (target < 50 MB for a 55-minute
 flight: ``benchmarks/recording_size.py``).
 
@@ -104,7 +104,7 @@ def _child(scene: str, out: str) -> None:
 
         def wrapped(*args, **kwargs):
             if stage == "flight":
-                seen["craft"] = args[0]
+                seen["craft"], seen["scene"] = args[0], args[3]
             result = clock.timed(stage, fn, *args, **kwargs)
             if stage == "flight":
                 seen["steps"], seen["flown_s"] = result.steps, result.duration_s
@@ -120,10 +120,10 @@ def _child(scene: str, out: str) -> None:
     wall, end = time.perf_counter() - start, time.time()
     builtins.__import__ = real_import
 
+    from flightsim.parts import make_vehicle
+
     craft = seen["craft"]  # the bare model: the vehicle flown, built afresh at the same rate
-    bare = type(craft)(
-        craft.plane, craft.rate_hz, load=craft.load, air_temperature_c=craft.air_temperature_c
-    )
+    bare = make_vehicle(seen["scene"], craft.rate_hz, load=craft.load)
     u = craft.load.plant.hover_throttle
     bare.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
     bare.set_turbulence(0, 0.0)

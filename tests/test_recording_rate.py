@@ -37,6 +37,7 @@ def test_thin_columns_each_within_its_tolerance_and_not_finite_rows_kept():
     y[1500, 1] = np.nan
     idx = thin(t, y, [0.01, 0.5])
     assert {1499, 1500, 1501} <= set(idx)
+    assert {int(np.nanargmin(y[:, 1])), int(np.nanargmax(y[:, 1]))} <= set(idx)  # not the NaN
     ok = np.isfinite(y[:, 1])
     assert np.abs(_line(t, y[:, 0], idx) - y[:, 0]).max() <= 0.01 + 1e-12
     seg = idx[idx != 1500]

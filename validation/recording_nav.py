@@ -17,12 +17,14 @@ A flight on ``ideal`` sensors has none of these: its estimate is the truth.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 AXES = ("east", "north", "up")
 UNITS = {"position": "m", "velocity": "m/s", "attitude": "deg"}
 # how far a thinned series may stray from every full-rate sample (validation.recording_rate)
-TOLERANCE = {"position": 0.02, "velocity": 0.01, "attitude": 0.02, "nees": 0.5}  # m, m/s, deg, -
+TOLERANCE = {"position": 0.05, "velocity": 0.02, "attitude": 0.05, "nees": 1.0}  # m, m/s, deg, -
 COLOURS = ((220, 60, 60), (60, 170, 60), (60, 100, 230))  # per axis; the band in a paler tint
 
 
@@ -54,6 +56,13 @@ def errors(log) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     }
 
 
+def tolerance(quantity: str, sigma: np.ndarray) -> float:
+    """How far a thinned error or band of ``quantity`` may stray: ``TOLERANCE``, or half the
+    filter's median 1σ (all axes) when that is smaller (a precise filter's small errors)."""
+    med = float(np.nanmedian(sigma)) if np.isfinite(sigma).any() else math.inf
+    return min(TOLERANCE[quantity], 0.5 * med) if med > 0 else TOLERANCE[quantity]
+
+
 def write_navigation(rec, log, size: float, full: np.ndarray | None = None) -> dict[str, int]:
     """Log the estimated track, its 3σ ellipsoid and the errors with their bands into ``rec``;
     ``size`` is the drawn vehicle's size (m), ``full`` the samples logged at full rate
@@ -77,15 +86,30 @@ def write_navigation(rec, log, size: float, full: np.ndarray | None = None) -> d
         rec, "flight/estimate/uncertainty", t, periodic(t, ELLIPSOID_S, full),
         archetype=rr.Ellipsoids3D, centers=log.est_pos, half_sizes=half,
     )  # fmt: skip
-    for q, (err, sigma) in errors(log).items():
+    # one set of samples for every error, band and the NEES: at each logged time the error and
+    # its band are both there, and so are the largest errors the report gives (horizontal,
+    # vertical, attitude: taken across axes)
+    errs = errors(log)
+    cols, tols = [], []
+    for q, (err, sigma) in errs.items():
+        cols += [err, 3.0 * sigma]
+        tols += [tolerance(q, sigma)] * 6
+    cols.append(log.nees[:, None])
+    tols.append(TOLERANCE["nees"])
+    keep = full.copy()
+    pos, att = errs["position"][0], errs["attitude"][0]
+    for worst in (np.hypot(pos[:, 0], pos[:, 1]), np.abs(pos[:, 2]), np.linalg.norm(att, axis=1)):
+        if np.isfinite(worst).any():
+            keep[int(np.nanargmax(worst))] = True
+    idx = thin(t, np.hstack(cols), tols, keep)
+    for q, (err, sigma) in errs.items():
         for i, axis in enumerate(AXES):
             r, g, b = COLOURS[i]
             pale = (int((r + 510) / 3), int((g + 510) / 3), int((b + 510) / 3))
-            band = thin(t, 3.0 * sigma[:, i], TOLERANCE[q], full)  # the same for + and −
-            for part, label, values, colour, idx in (
-                ("error", "error", err[:, i], (r, g, b), thin(t, err[:, i], TOLERANCE[q], full)),
-                ("plus_3sigma", "+3σ", 3.0 * sigma[:, i], pale, band),
-                ("minus_3sigma", "−3σ", -3.0 * sigma[:, i], pale, band),
+            for part, label, values, colour in (
+                ("error", "error", err[:, i], (r, g, b)),
+                ("plus_3sigma", "+3σ", 3.0 * sigma[:, i], pale),
+                ("minus_3sigma", "−3σ", -3.0 * sigma[:, i], pale),
             ):
                 ent = f"navigation/{q}/{axis}/{part}"
                 line = rr.SeriesLines(colors=[colour], names=[f"{axis} {label}"])
@@ -94,12 +118,12 @@ def write_navigation(rec, log, size: float, full: np.ndarray | None = None) -> d
     nav = log.nav_summary()
     lo, hi = nav["nees_bounds"]
     ends = np.array([0, len(t) - 1]) if len(t) > 1 else np.array([0])
-    for part, values, colour, idx in (
-        ("value", log.nees, (40, 40, 40), thin(t, log.nees, TOLERANCE["nees"], full)),
+    for part, values, colour, at in (
+        ("value", log.nees, (40, 40, 40), idx),
         ("lower", np.full(len(t), lo), (150, 150, 150), ends),
         ("upper", np.full(len(t), hi), (150, 150, 150), ends),
     ):
         ent = f"navigation/nees/{part}"
         rec.log(ent, rr.SeriesLines(colors=[colour], names=[f"NEES {part}"]), static=True)
-        rows[ent] = send(rec, ent, t, idx, scalars=values)
+        rows[ent] = send(rec, ent, t, at, scalars=values)
     return rows

@@ -84,12 +84,13 @@ def thin(t: np.ndarray, y: np.ndarray, tol, keep: np.ndarray | None = None) -> n
     bad = ~np.isfinite(y2).all(axis=1)
     if bad.any():
         kept |= bad | np.r_[bad[1:], False] | np.r_[False, bad[:-1]]
-    finite = np.where(np.isfinite(y2), y2, 0.0)
-    kept[np.argmin(finite, axis=0)] = True
-    kept[np.argmax(finite, axis=0)] = True
-    scale = 1.0 / np.where(tol > 0, tol, np.inf)  # a tolerance of 0: that column is not thinned
-    if (tol <= 0).any():
+    if (tol <= 0).any():  # a tolerance of 0: nothing is thinned
         return np.arange(k)
+    ok = np.isfinite(y2)
+    kept[np.argmin(np.where(ok, y2, np.inf), axis=0)] = True
+    kept[np.argmax(np.where(ok, y2, -np.inf), axis=0)] = True
+    finite = np.where(ok, y2, 0.0)
+    scale = 1.0 / tol
     t_ = t.astype(float)
     cols = [np.ascontiguousarray(finite[:, j]) for j in range(finite.shape[1])]
     live = np.arange(k)  # the samples of the segments not yet within tolerance
