@@ -17,10 +17,14 @@ A flight on ``ideal`` sensors has none of these: its estimate is the truth.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 AXES = ("east", "north", "up")
 UNITS = {"position": "m", "velocity": "m/s", "attitude": "deg"}
+# how far a thinned series may stray from every full-rate sample (validation.recording_rate)
+TOLERANCE = {"position": 0.05, "velocity": 0.02, "attitude": 0.05, "nees": 1.0}  # m, m/s, deg, -
 COLOURS = ((220, 60, 60), (60, 170, 60), (60, 100, 230))  # per axis; the band in a paler tint
 
 
@@ -52,27 +56,53 @@ def errors(log) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     }
 
 
-def write_navigation(rec, log, size: float) -> None:
+def tolerance(quantity: str, sigma: np.ndarray) -> float:
+    """How far a thinned error or band of ``quantity`` may stray: ``TOLERANCE``, or half the
+    filter's median 1σ (all axes) when that is smaller (a precise filter's small errors)."""
+    med = float(np.nanmedian(sigma)) if np.isfinite(sigma).any() else math.inf
+    return min(TOLERANCE[quantity], 0.5 * med) if med > 0 else TOLERANCE[quantity]
+
+
+def write_navigation(rec, log, size: float, full: np.ndarray | None = None) -> dict[str, int]:
     """Log the estimated track, its 3σ ellipsoid and the errors with their bands into ``rec``;
-    ``size`` is the drawn vehicle's size (m)."""
+    ``size`` is the drawn vehicle's size (m), ``full`` the samples logged at full rate
+    (``validation.recording_rate``; default none). Returns the rows logged per entity."""
     import rerun as rr
 
-    times = [rr.TimeColumn("sim_time", duration=log.t)]
-    step = max(1, len(log.t) // 3000)
+    from .recording_rate import ELLIPSOID_S, periodic, thin
+    from .recording_series import send
+
+    t = log.t
+    full = np.zeros(len(t), bool) if full is None else full
+    rows: dict[str, int] = {}
+    step = max(1, len(t) // 3000)
     rec.log(
         "flight/estimate",
         rr.LineStrips3D([log.est_pos[::step]], colors=[(255, 150, 0)], labels=["estimate"]),
         static=True,
     )
-    half = np.nan_to_num(3.0 * log.est_sigma_pos, nan=0.0)
-    rec.send_columns(
-        "flight/estimate/uncertainty",
-        indexes=times,
-        columns=rr.Ellipsoids3D.columns(
-            centers=log.est_pos, half_sizes=np.maximum(half, size / 10)
-        ),
-    )
-    for q, (err, sigma) in errors(log).items():
+    half = np.maximum(np.nan_to_num(3.0 * log.est_sigma_pos, nan=0.0), size / 10)
+    rows["flight/estimate/uncertainty"] = send(
+        rec, "flight/estimate/uncertainty", t, periodic(t, ELLIPSOID_S, full),
+        archetype=rr.Ellipsoids3D, centers=log.est_pos, half_sizes=half,
+    )  # fmt: skip
+    # one set of samples for every error, band and the NEES: at each logged time the error and
+    # its band are both there, and so are the largest errors the report gives (horizontal,
+    # vertical, attitude: taken across axes)
+    errs = errors(log)
+    cols, tols = [], []
+    for q, (err, sigma) in errs.items():
+        cols += [err, 3.0 * sigma]
+        tols += [tolerance(q, sigma)] * 6
+    cols.append(log.nees[:, None])
+    tols.append(TOLERANCE["nees"])
+    keep = full.copy()
+    pos, att = errs["position"][0], errs["attitude"][0]
+    for worst in (np.hypot(pos[:, 0], pos[:, 1]), np.abs(pos[:, 2]), np.linalg.norm(att, axis=1)):
+        if np.isfinite(worst).any():
+            keep[int(np.nanargmax(worst))] = True
+    idx = thin(t, np.hstack(cols), tols, keep)
+    for q, (err, sigma) in errs.items():
         for i, axis in enumerate(AXES):
             r, g, b = COLOURS[i]
             pale = (int((r + 510) / 3), int((g + 510) / 3), int((b + 510) / 3))
@@ -84,14 +114,16 @@ def write_navigation(rec, log, size: float) -> None:
                 ent = f"navigation/{q}/{axis}/{part}"
                 line = rr.SeriesLines(colors=[colour], names=[f"{axis} {label}"])
                 rec.log(ent, line, static=True)
-                rec.send_columns(ent, indexes=times, columns=rr.Scalars.columns(scalars=values))
+                rows[ent] = send(rec, ent, t, idx, scalars=values)
     nav = log.nav_summary()
     lo, hi = nav["nees_bounds"]
-    for part, values, colour in (
-        ("value", log.nees, (40, 40, 40)),
-        ("lower", np.full(len(log.t), lo), (150, 150, 150)),
-        ("upper", np.full(len(log.t), hi), (150, 150, 150)),
+    ends = np.array([0, len(t) - 1]) if len(t) > 1 else np.array([0])
+    for part, values, colour, at in (
+        ("value", log.nees, (40, 40, 40), idx),
+        ("lower", np.full(len(t), lo), (150, 150, 150), ends),
+        ("upper", np.full(len(t), hi), (150, 150, 150), ends),
     ):
         ent = f"navigation/nees/{part}"
         rec.log(ent, rr.SeriesLines(colors=[colour], names=[f"NEES {part}"]), static=True)
-        rec.send_columns(ent, indexes=times, columns=rr.Scalars.columns(scalars=values))
+        rows[ent] = send(rec, ent, t, at, scalars=values)
+    return rows
