@@ -8,8 +8,14 @@ In one run on this machine, for each vehicle of ``flightsim.vehicles``:
   through the navigation filter), timed around the call: building the vehicle and the controller,
   then the whole flight (state read-out, terrain under the vehicle, wind profile, battery,
   controller, logging, exit tests);
-and prints steps per second of both, the real-time factor of the closed loop (target ≥ 50×), and
-the ratio of one closed-loop step to one bare step (target ≤ 3×).
+and prints steps per second of both, the real-time factor of the closed loop, and the ratio of
+one closed-loop step to one bare step (targets: ≤ 1.3 on ``ideal`` sensors, ≤ 1.6 on a profile
+with the navigation filter).
+
+Times are the process's CPU time (``time.process_time``), not the wall clock: on a shared
+machine other processes' work then does not count against either side. The bare steps are timed
+before and after the closed loop and their mean taken, the two printed (their spread says how
+steady the machine was).
 
     python benchmarks/flight_speed.py [--vehicle f450] [--sensors standard]
 """
@@ -53,25 +59,34 @@ def main() -> None:
         q.set_turbulence(0, 0.0)
         q.set_motors((u, u, u, u))
         run = q.fdm.run
-        t = time.perf_counter()
-        for _ in range(args.bare_steps):
-            run()
-        bare = (time.perf_counter() - t) / args.bare_steps
 
-        t = time.perf_counter()
+        def bare_step(run=run) -> float:
+            t = time.process_time()
+            for _ in range(args.bare_steps):
+                run()
+            return (time.process_time() - t) / args.bare_steps
+
+        before = bare_step()
+        t = time.process_time()
         log = fly_scene(scene, ref, Wind(), seed=1, load=load, sensors=args.sensors)
-        wall = time.perf_counter() - t
+        wall = time.process_time() - t
+        after = bare_step()
+        bare = 0.5 * (before + after)
         closed = wall / log.steps
+        target = 1.3 if args.sensors == "ideal" else 1.6
         print(
-            f"{name}: bare JSBSim at 500 Hz: {1 / bare:9.0f} steps/s ({1 / bare / 500:5.0f}× real time)"
+            f"{name}: bare JSBSim at 500 Hz: {1 / bare:9.0f} steps/s ({1 / bare / 500:5.0f}× real time; "
+            f"{1 / before:.0f} before, {1 / after:.0f} after the closed loop)"
         )
         print(
-            f"{name}: closed loop on {args.scene}, {args.sensors} sensors: {1 / closed:9.0f} steps/s "
-            f"({log.duration_s / wall:5.0f}× real time), {log.duration_s:.0f} s flown in {wall:.1f} s, "
+            f"{name}: closed loop on {args.scene}, {args.sensors} sensors at {log.rate_hz:g} Hz: "
+            f"{1 / closed:9.0f} steps/s "
+            f"({log.duration_s / wall:5.0f}× real time), {log.duration_s:.0f} s flown in {wall:.1f} s of CPU, "
             f"{log.status.value}"
         )
         print(
-            f"{name}: one closed-loop step costs {closed / bare:.2f} bare JSBSim steps (target ≤ 3)"
+            f"{name}: one closed-loop step costs {closed / bare:.2f} bare JSBSim steps "
+            f"(target ≤ {target})"
         )
 
 

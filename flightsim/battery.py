@@ -248,23 +248,25 @@ class Battery:
         o = self._ocv
         return o[k] + (f - k) * (o[k + 1] - o[k])
 
-    def step(self, motor_power_w: float) -> float:
-        """Draw the motors' electrical power (W, ≥ 0) and the avionics' for one step; returns
-        the terminal voltage."""
+    def step(self, motor_power_w: float, steps: int = 1) -> float:
+        """Draw the motors' electrical power (W, ≥ 0) and the avionics' for ``steps`` steps
+        (the circuit's relaxation exact over them); returns the terminal voltage."""
+        dt = self.dt * steps
+        decay = self._decay if steps == 1 else self._decay**steps
         p = motor_power_w * self._inv_eta + self.spec.avionics_w
         i = p / self.voltage_v if self.voltage_v > 1e-3 else 0.0
-        self.v1 = self.v1 * self._decay + self._gain * i
-        self.soc -= i * self.dt / self.q_as
+        self.v1 = self.v1 * decay + self._r1 * (1.0 - decay) * i
+        self.soc -= i * dt / self.q_as
         v = self.ocv() - i * self._r0 - self.v1
         self.voltage_v = v if v > 0.0 else 0.0
         self.current_a = i
-        self.energy_j += self.voltage_v * i * self.dt
+        self.energy_j += self.voltage_v * i * dt
         if self.voltage_v < self.min_voltage_v:
             self.min_voltage_v = self.voltage_v
         if self.thermal:
-            self._heat_j += (i * i * self._r0 + self.v1 * self.v1 / self._r1) * self.dt
-            self._k += 1
-            if self._k == THERMAL_EVERY:
+            self._heat_j += (i * i * self._r0 + self.v1 * self.v1 / self._r1) * dt
+            self._k += steps
+            if self._k >= THERMAL_EVERY:
                 self._warm()
         return self.voltage_v
 

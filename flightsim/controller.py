@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 
 from psoba.errors import InputError, require_numbers
 
-from .frames import G, wrap_pi
+from .frames import G
 
 if TYPE_CHECKING:
     from .trajectory import ReferencePoint
@@ -206,6 +206,9 @@ class Controller:
         self.u0 = self.plant.hover_throttle
         self.torque = (0.0, 0.0, 0.0)
         self.diagnostics = Diagnostics()
+        lim = self.limits  # the limits the inner loops read every step
+        self._rate_i_max, self._yaw_authority = lim.rate_i_max, lim.yaw_authority
+        self._idle = lim.idle_throttle
 
     # ------------------------------------------------------------------ loops
     def _position_velocity(self, s, ref) -> None:
@@ -284,61 +287,81 @@ class Controller:
         d.thrust_sp_n = self.thrust_n
 
     def _attitude(self, s, yaw_rate_ff: float) -> None:
+        # comparisons instead of min/max calls, an error wrapped only when it is out of
+        # (−π, π]: this runs at 250 Hz
         g, lim = self.gains, self.limits
         r_sp, p_sp, y_sp = self.att_sp
+        roll, pitch, yaw = s.roll, s.pitch, s.yaw
         # Euler-rate setpoints from the attitude errors, then the ZYX kinematics to body rates
-        dphi = g.att_p * wrap_pi(r_sp - s.roll)
-        dth = g.att_p * wrap_pi(p_sp - s.pitch)
-        dpsi = g.att_yaw_p * wrap_pi(y_sp - s.yaw) + yaw_rate_ff
-        dpsi = min(max(dpsi, -lim.yaw_rate_max_rad_s), lim.yaw_rate_max_rad_s)
-        sphi, cphi = math.sin(s.roll), math.cos(s.roll)
-        sth, cth = math.sin(s.pitch), math.cos(s.pitch)
+        e = r_sp - roll
+        if not -math.pi < e <= math.pi:
+            e = math.atan2(math.sin(e), math.cos(e))
+        dphi = g.att_p * e
+        e = p_sp - pitch
+        if not -math.pi < e <= math.pi:
+            e = math.atan2(math.sin(e), math.cos(e))
+        dth = g.att_p * e
+        e = y_sp - yaw
+        if not -math.pi < e <= math.pi:
+            e = math.atan2(math.sin(e), math.cos(e))
+        dpsi = g.att_yaw_p * e + yaw_rate_ff
+        ym = lim.yaw_rate_max_rad_s
+        dpsi = ym if dpsi > ym else (-ym if dpsi < -ym else dpsi)
+        sphi, cphi = math.sin(roll), math.cos(roll)
+        sth, cth = math.sin(pitch), math.cos(pitch)
         p = dphi - sth * dpsi
         q = cphi * dth + sphi * cth * dpsi
         r = -sphi * dth + cphi * cth * dpsi
         rm = lim.rate_max_rad_s
         self.rate_sp = (
-            min(max(p, -rm), rm),
-            min(max(q, -rm), rm),
-            min(max(r, -lim.yaw_rate_max_rad_s), lim.yaw_rate_max_rad_s),
+            rm if p > rm else (-rm if p < -rm else p),
+            rm if q > rm else (-rm if q < -rm else q),
+            ym if r > ym else (-ym if r < -ym else r),
         )
         d = self.diagnostics
         d.p_sp, d.q_sp, d.r_sp = self.rate_sp
 
-    def _rates(self, s) -> None:
-        # Unrolled, with comparisons instead of min/max calls: this runs every simulation step.
-        g, lim, dt = self.gains, self.limits, self.dt
-        p, q, r = s.p, s.q, s.r
-        pp, pq, pr = self.prev_w if self.prev_w is not None else (p, q, r)
+    def _rates_mix(self, p: float, q: float, r: float) -> tuple[float, float, float, float]:
+        """The body-rate PID on the rates (p, q, r) and the mixer: the ESC inputs.
+
+        Unrolled on locals, with comparisons instead of min/max calls: this runs every
+        simulation step."""
+        g, dt = self.gains, self.dt
+        pw = self.prev_w
+        pp, pq, pr = pw if pw is not None else (p, q, r)
         self.prev_w = (p, q, r)
         sp_p, sp_q, sp_r = self.rate_sp
         ir = self.ir
+        d = self.diagnostics
         ep, eq, er = sp_p - p, sp_q - q, sp_r - r
-        up = g.rate_p * ep + ir[0] - g.rate_d * (p - pp) / dt
-        uq = g.rate_p * eq + ir[1] - g.rate_d * (q - pq) / dt
-        ur = g.rate_yaw_p * er + ir[2] - g.rate_yaw_d * (r - pr) / dt
+        tr = g.rate_p * ep + ir[0] - g.rate_d * (p - pp) / dt
+        tp = g.rate_p * eq + ir[1] - g.rate_d * (q - pq) / dt
+        ty = g.rate_yaw_p * er + ir[2] - g.rate_yaw_d * (r - pr) / dt
         # anti-windup: hold the integrators while saturated (and on the ground)
-        if not (self.diagnostics.motor_saturated or self.hold_integrators):
-            m = lim.rate_i_max
+        if not (d.motor_saturated or self.hold_integrators):
+            m = self._rate_i_max
             v = ir[0] + g.rate_i * ep * dt
             ir[0] = m if v > m else (-m if v < -m else v)
             v = ir[1] + g.rate_i * eq * dt
             ir[1] = m if v > m else (-m if v < -m else v)
             v = ir[2] + g.rate_yaw_i * er * dt
             ir[2] = m if v > m else (-m if v < -m else v)
-        ya = lim.yaw_authority
-        self.torque = (up, uq, ya if ur > ya else (-ya if ur < -ya else ur))
-
-    def _mix(self) -> tuple[float, float, float, float]:
-        lo = self.limits.idle_throttle
+        ya = self._yaw_authority
+        ty = ya if ty > ya else (-ya if ty < -ya else ty)
+        self.torque = (tr, tp, ty)
+        # the mixer: saturation keeps the attitude first
+        lo = self._idle
         u0 = self.u0
-        tr, tp, ty = self.torque
         m0 = -tr - tp - ty  # FR
         m1 = tr + tp - ty  # AL
         m2 = tr - tp + ty  # FL
         m3 = -tr + tp + ty  # AR
-        top = max(m0, m1, m2, m3)
-        bottom = min(m0, m1, m2, m3)
+        top = m0 if m0 > m1 else m1
+        top = top if top > m2 else m2
+        top = top if top > m3 else m3
+        bottom = m0 if m0 < m1 else m1
+        bottom = bottom if bottom < m2 else m2
+        bottom = bottom if bottom < m3 else m3
         saturated = False
         if top - bottom > 1.0 - lo:  # not even the torque fits: scale it (attitude before thrust)
             k = (1.0 - lo) / (top - bottom)
@@ -350,16 +373,16 @@ class Controller:
         elif u0 + bottom < lo:
             u0 = lo - bottom
             saturated = True
-        self.diagnostics.motor_saturated = saturated
+        d.motor_saturated = saturated
         return (u0 + m0, u0 + m1, u0 + m2, u0 + m3)
 
     def step(self, s: State, ref: ReferencePoint) -> tuple[float, float, float, float]:
         """One control step towards ``ref`` (position, velocity and acceleration feed-forward,
         yaw and yaw-rate feed-forward, ENU) from the state ``s``."""
-        if self.k % self.pos_every == 0:
+        k = self.k
+        if k % self.pos_every == 0:
             self._position_velocity(s, ref)
-        if self.k % self.att_every == 0:
+        if k % self.att_every == 0:
             self._attitude(s, ref.yaw_rate)
-        self._rates(s)
-        self.k += 1
-        return self._mix()
+        self.k = k + 1
+        return self._rates_mix(s.p, s.q, s.r)

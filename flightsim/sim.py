@@ -23,7 +23,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from psoba.errors import InputError, require_numbers
-from psoba.geometry import box_table, prism_table
+from psoba.geometry import box_table, first_box_hit, first_prism_hit, prism_table
 from psoba.scene import Scene, Wind
 
 from .exits import (
@@ -46,6 +46,7 @@ from .nav import Navigator
 from .parts import FlightController, Vehicle, default_controller, make_vehicle
 from .sensors import SensorProfile, sensor_profile
 from .trajectory import Reference
+from .vehicle import State
 
 __all__ = ["ExitStatus", "FlightConfig", "FlightLog", "fly", "fly_scene"]
 
@@ -53,6 +54,7 @@ START_ON_GROUND_M = 0.3  # a reference starting less than this above the terrain
 START_BELOW_TOLERANCE_M = 1e-6  # a start this little below the terrain is rounding, not an error
 LIFT_OFF_M = 0.05  # a vehicle started on its gear has lifted off once its CG is this much higher
 START_BLEND_S = 5.0  # with sensors: the reference is moved from the estimate's start over this
+REACH_M = 0.5  # a tick runs whole only this far (and its motion's) from the terrain and buildings
 
 
 @dataclass(frozen=True)
@@ -235,7 +237,21 @@ def fly(
     weather = getattr(vehicle, "update_weather", None)
     weather_every = getattr(vehicle, "weather_every", 10)
     battery_state = vehicle.battery_state if battery is not None else _no_battery
-    for k in range(n_steps):
+    # Ticks: away from the terrain and the buildings the loop runs a tick of ``tick`` physics
+    # steps at once (the default controller's position rate): everything below runs on the
+    # tick's first step, the later steps of the tick only the controller's inner loops on the
+    # attitude (at the controller's ``att_every``) and body rates read fresh; near a contact every step is a tick.
+    tick = _tick_steps(vehicle, controller, nav, log_every, check_every)
+    read_rates, read_attitude = (
+        getattr(vehicle, "read_rates", None),
+        getattr(vehicle, "read_attitude", None),
+    )
+    att_every = getattr(controller, "att_every", 1)
+    s_in = State(*([0.0] * 12)) if tick > 1 else None
+    reach_m = REACH_M + tick * dt * 20.0  # 20 m/s: beyond any vehicle's speed over one tick
+    run = vehicle.fdm.run if tick > 1 else None
+    k = 0
+    while k < n_steps:
         t = k * dt
         i = int(t / ref_dt)
         point = points[i] if i < n_ref else hold
@@ -269,7 +285,23 @@ def fly(
         sat_steps += d.motor_saturated
         tilt_steps += d.tilt_limited
         vehicle.set_terrain(h)
-        vehicle.step()
+        n = (
+            tick
+            if tick > 1
+            and k % tick == 0
+            and k + tick <= n_steps
+            and airborne
+            and clear > contact.near_m + reach_m
+            and not (
+                state.z <= top + reach_m
+                and (
+                    first_box_hit(boxes, state.x, state.y, state.z, margin + reach_m) >= 0
+                    or first_prism_hit(footprints, state.x, state.y, state.z, margin + reach_m) >= 0
+                )
+            )
+            else 1
+        )
+        vehicle.step() if n == 1 else vehicle.step(draw=False)
         # ------------------------------------------------ exits: contacts every physics step, control at CHECK_HZ
         if not airborne:
             airborne = took_off(clear)
@@ -303,7 +335,31 @@ def fly(
         if progress is not None and t >= next_progress:
             progress(t, t_end_ref)
             next_progress += 1.0
+        # ------------------------------------------------ the tick's later steps: inner loops only
+        for j in range(1, n):
+            kj = k + j
+            if nav is None and kj % att_every == 0:
+                read_attitude(s_in)
+            read_rates(s_in)
+            tj = kj * dt
+            i = int(tj / ref_dt)
+            point = points[i] if i < n_ref else hold
+            if nav is None:
+                u = controller.step(s_in, point)
+            else:
+                est = nav.step(s_in)
+                if shift is not None:
+                    point, shift = _shifted(point, shift, 1.0 - (tj - lift_t) / START_BLEND_S)
+                u = controller.step(est, point)
+            vehicle.set_motors(u)
+            sat_steps += d.motor_saturated
+            tilt_steps += d.tilt_limited
+            run()
+        if n > 1:
+            vehicle.draw(n)
+        k += n
         state = vehicle.state()  # the state after this step, what the next command acts on
+    k = min(k, n_steps - 1) if exit_ is None else k
     status, message = exit_ if exit_ is not None else timed_out(timeout)
     steps = k + 1
     return FlightLog(
@@ -321,6 +377,22 @@ def fly(
         **_battery_figures(battery),
         sensors=profile.name,
     )
+
+
+def _tick_steps(vehicle, controller, nav, log_every: int, check_every: int) -> int:
+    """Physics steps in a tick: the controller's position period (``pos_every``, the default
+    cascade's), a divisor of the log's, the checks', the weather's and the filter's periods, so
+    that each of them falls on a tick's first step; 1 (every step a tick) for a controller or
+    a vehicle without the inner loops' read-outs (``read_rates``, ``read_attitude``) or with
+    an ESC delay."""
+    every = getattr(controller, "pos_every", 1)
+    if getattr(vehicle, "read_rates", None) is None or getattr(vehicle, "esc_delay_steps", 1):
+        return 1
+    for period in (log_every, check_every, getattr(vehicle, "weather_every", 1)):
+        every = math.gcd(every, period)
+    if nav is not None:
+        every = math.gcd(every, nav.every)
+    return every
 
 
 def _shifted(point, shift, w: float):

@@ -47,6 +47,7 @@ from .frames import (
     euler_ned_from_enu,
     flu_from_frd,
     ned_from_enu,
+    wrap_pi,
 )
 from .turbulence import Dryden, wind_factor
 from .vehicles import DEFAULT_VEHICLE, Loadout, VehicleSpec, vehicle_spec
@@ -379,23 +380,43 @@ class Quadcopter:
         """The ground height (m) under the vehicle, for JSBSim's ground contact."""
         self._set_terrain(ground_m / FT)
 
-    def step(self) -> bool:
-        """Advance one step of ``dt`` and draw its energy from the pack; False if JSBSim stopped."""
+    def step(self, draw: bool = True) -> bool:
+        """Advance one step of ``dt`` and draw its energy from the pack (``draw``: False, the
+        caller draws it with :meth:`draw`); False if JSBSim stopped."""
         ok = self.fdm.run()
-        b = self.battery
-        if b is not None:
-            e, a = self._esc, self._amps
-            p = 0.0
-            for i in range(4):
-                w = e[i]() * a[i]()
-                if w > 0.0:
-                    p += w
-            v = b.step(p * self.motor_volts)
-            r = v / self.motor_volts
-            if r < 1.0 or self._ratio < 1.0:
-                self._ratio = r if r < 1.0 else 1.0
-                self._apply(self._raw)  # the held commands at the new voltage
+        if draw and self.battery is not None:
+            self.draw(1)
         return ok
+
+    def draw(self, steps: int) -> None:
+        """Draw from the pack the motors' power now held over ``steps`` steps (the pack's
+        time constants are seconds: a tick of a few steps at one power is exact enough), and
+        scale the held commands to its voltage."""
+        b = self.battery
+        if b is None:
+            return
+        e, a = self._esc, self._amps
+        p = 0.0
+        for i in range(4):
+            w = e[i]() * a[i]()
+            if w > 0.0:
+                p += w
+        v = b.step(p * self.motor_volts, steps)
+        r = v / self.motor_volts
+        if r < 1.0 or self._ratio < 1.0:
+            self._ratio = r if r < 1.0 else 1.0
+            self._apply(self._raw)  # the held commands at the new voltage
+
+    def read_rates(self, s: State) -> None:
+        """Write the body rates now into ``s`` (the rest of it is left as it was): what the
+        rate loop acts on, every step."""
+        p, q, r = self._rates
+        s.p, s.q, s.r = p(), -q(), -r()
+
+    def read_attitude(self, s: State) -> None:
+        """Write the attitude now into ``s`` (the rest of it is left as it was)."""
+        phi, theta, psi = self._euler
+        s.roll, s.pitch, s.yaw = phi(), -theta(), wrap_pi(1.5707963267948966 - psi())
 
     def battery_state(self) -> tuple[float, float, float]:
         """(state of charge, terminal voltage V, current A) of the pack now (nan without one)."""

@@ -230,7 +230,9 @@ def test_the_vehicle_and_the_controller_are_parts(write_scene):
 
 class Recording(Controller):
     """The cascade, recording what each step saw: height, attitude, hold flag, integrators, and
-    whether the state it was given is the vehicle's state at that moment."""
+    whether what it reads of the state it was given on that step is the vehicle's state at that
+    moment: the body rates every step, the attitude on the attitude loop's steps, all of it on
+    the position loop's (between those the flight loop gives it only what it reads)."""
 
     def __init__(self, vehicle: Quadcopter) -> None:
         self.vehicle = vehicle
@@ -242,7 +244,13 @@ class Recording(Controller):
 
     def step(self, s, ref):
         self.rows.append((s.z, s.roll, s.pitch, self.hold_integrators, *self.iv, *self.ir))
-        self.current.append(s == self.vehicle.state())
+        now, k = self.vehicle.state(), self.k
+        read = ["p", "q", "r"]
+        if k % self.att_every == 0:
+            read += ["roll", "pitch", "yaw"]
+        if k % self.pos_every == 0:
+            read += ["x", "y", "z", "vx", "vy", "vz"]
+        self.current.append(all(getattr(s, f) == getattr(now, f) for f in read))
         return super().step(s, ref)
 
 
