@@ -1,8 +1,9 @@
-"""Flight speed: the closed loop's real-time factor at 500 Hz, and its cost against bare JSBSim,
-for each vehicle.
+"""Flight speed: the closed loop's real-time factor at the vehicle's rate, and its cost against
+bare JSBSim, for each vehicle.
 
 In one run on this machine, for each vehicle of ``flightsim.vehicles``:
-- bare JSBSim: ``FGFDMExec.run()`` of the vehicle's model at 500 Hz with fixed motor commands;
+- bare JSBSim: ``FGFDMExec.run()`` of the vehicle's model at its rate (``VehicleSpec.rate_hz``)
+  with fixed motor commands, in a hover;
 - the closed loop: ``flightsim.sim.fly_scene`` of the ``real_dem`` plan (PSOBA, seed 1) in calm
   air flown by that vehicle on the true state (``--sensors PROFILE``: on that sensor profile,
   through the navigation filter), timed around the call: building the vehicle and the controller,
@@ -53,7 +54,7 @@ def main() -> None:
     ref = timed_reference(p.curve)
     for name in [args.vehicle] if args.vehicle else list(VEHICLES):
         load = Loadout(VEHICLES[name])
-        q = Quadcopter(TangentPlane(36.5, -84.0), 500.0, load=load)
+        q = Quadcopter(TangentPlane(36.5, -84.0), load=load)  # at the vehicle's rate
         u = load.plant.hover_throttle
         q.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
         q.set_turbulence(0, 0.0)
@@ -75,7 +76,8 @@ def main() -> None:
         closed = wall / log.steps
         target = 1.3 if args.sensors == "ideal" else 1.6
         print(
-            f"{name}: bare JSBSim at 500 Hz: {1 / bare:9.0f} steps/s ({1 / bare / 500:5.0f}× real time; "
+            f"{name}: bare JSBSim at {q.rate_hz:g} Hz: {1 / bare:9.0f} steps/s "
+            f"({1 / bare / q.rate_hz:5.0f}× real time; "
             f"{1 / before:.0f} before, {1 / after:.0f} after the closed loop)"
         )
         print(

@@ -142,10 +142,14 @@ def scene_loadout(scene: Scene, vehicle: str | None = None) -> Loadout:
 
 
 def make_vehicle(
-    scene: Scene, rate_hz: float = 500.0, verbose: bool = False, load: Loadout | None = None
+    scene: Scene,
+    rate_hz: float | None = None,
+    verbose: bool = False,
+    load: Loadout | None = None,
 ) -> Quadcopter:
     """The scene's vehicle (``load``, default :func:`scene_loadout`) placed on the scene's
-    tangent plane, stepped at ``rate_hz``, in the scene's air temperature (``[weather]``)."""
+    tangent plane, stepped at ``rate_hz`` (None: the vehicle's own, ``VehicleSpec.rate_hz``), in
+    the scene's air temperature (``[weather]``)."""
     return Quadcopter(
         scene_plane(scene), rate_hz, verbose=verbose, load=load or scene_loadout(scene),
         air_temperature_c=scene.weather.temperature_c,

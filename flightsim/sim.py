@@ -247,6 +247,7 @@ def fly(
         getattr(vehicle, "read_attitude", None),
     )
     att_every = getattr(controller, "att_every", 1)
+    power = vehicle.motor_power_w if tick > 1 and battery is not None else None
     s_in = State(*([0.0] * 12)) if tick > 1 else None
     reach_m = REACH_M + tick * dt * 20.0  # 20 m/s: beyond any vehicle's speed over one tick
     run = vehicle.fdm.run if tick > 1 else None
@@ -301,7 +302,11 @@ def fly(
             )
             else 1
         )
-        vehicle.step() if n == 1 else vehicle.step(draw=False)
+        if n == 1:
+            vehicle.step()
+        else:
+            vehicle.step(draw=False)
+            power_w = power() if power is not None else 0.0
         # ------------------------------------------------ exits: contacts every physics step, control at CHECK_HZ
         if not airborne:
             airborne = took_off(clear)
@@ -355,8 +360,10 @@ def fly(
             sat_steps += d.motor_saturated
             tilt_steps += d.tilt_limited
             run()
-        if n > 1:
-            vehicle.draw(n)
+            if power is not None:
+                power_w += power()
+        if n > 1 and power is not None:  # the pack: the mean of the tick's steps' power
+            vehicle.draw(n, power_w / n)
         k += n
         state = vehicle.state()  # the state after this step, what the next command acts on
     k = min(k, n_steps - 1) if exit_ is None else k
@@ -441,14 +448,14 @@ def fly_scene(
     config: FlightConfig | None = None,
     progress=None,
     *,
-    rate_hz: float = 500.0,
+    rate_hz: float | None = None,
     verbose: bool = False,
     load=None,
     sensors: SensorProfile | str | None = None,
     sensor_seed: int | None = None,
 ) -> FlightLog:
     """:func:`fly` with the default parts: the scene's vehicle (``load``: another,
-    ``flightsim.vehicles.Loadout``) at ``rate_hz`` (``verbose``: JSBSim's messages through to
+    ``flightsim.vehicles.Loadout``) at ``rate_hz`` (None: the vehicle's own) (``verbose``: JSBSim's messages through to
     the terminal) under the cascade designed for it; ``sensors``, ``sensor_seed`` as for
     :func:`fly`."""
     vehicle = make_vehicle(scene, rate_hz, verbose, load)

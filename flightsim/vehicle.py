@@ -54,7 +54,6 @@ from .vehicles import DEFAULT_VEHICLE, Loadout, VehicleSpec, vehicle_spec
 
 MOTORS = ("FR", "AL", "FL", "AR")
 WEATHER_EVERY = 10  # steps between updates of the mean wind's profile and the turbulence
-MIN_RATE_HZ = 500.0  # below this JSBSim's F450 results depend on the step
 MAX_RATE_HZ = 5000.0  # above this a finer step only costs time
 
 
@@ -132,7 +131,8 @@ class Quadcopter:
 
     Args:
         plane: the tangent plane that maps local ENU to geodetic for JSBSim.
-        rate_hz: simulation rate (≥ 500 Hz: JSBSim's results for these models depend on the step).
+        rate_hz: simulation rate; None: the vehicle's own (``VehicleSpec.rate_hz``, also the
+            lowest allowed: below it the model's results depend on the step).
         verbose: let JSBSim's messages through to the terminal.
         esc_delay_steps: a pure transport delay of the motor commands, in steps (calls of
             ``set_motors``, one a step): a test of the controller's delay margin. 0: none.
@@ -152,32 +152,34 @@ class Quadcopter:
     def __init__(
         self,
         plane: TangentPlane,
-        rate_hz: float = 500.0,
+        rate_hz: float | None = None,
         verbose: bool = False,
         esc_delay_steps: int = 0,
         load: Loadout | None = None,
         battery: bool = True,
         air_temperature_c: float | None = None,
     ) -> None:
-        self.rate_hz = rate_hz
+        self.load = load or Loadout(vehicle_spec(DEFAULT_VEHICLE))
+        self.spec: VehicleSpec = self.load.spec
+        self.rate_hz = self.spec.rate_hz if rate_hz is None else rate_hz
         self.air_temperature_c = air_temperature_c
         require_numbers(self, ["rate_hz"], positive=True, label="simulation")
         require_int(esc_delay_steps, "esc_delay_steps", 0)
         self.esc_delay_steps = int(esc_delay_steps)
         self._queue: deque = deque()
-        if not MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ:
+        low = self.spec.rate_hz
+        if not low <= self.rate_hz <= MAX_RATE_HZ:
             raise InputError(
-                f"simulation rate {rate_hz!r} Hz cannot be run: the vehicle models need 500 Hz or "
-                "more (and more than 5000 Hz only wastes time); give a rate from 500 to 5000 Hz"
+                f"simulation rate {self.rate_hz!r} Hz cannot be run: the {self.spec.name} model "
+                f"needs {low:g} Hz or more (and more than {MAX_RATE_HZ:g} Hz only wastes time); "
+                f"give a rate from {low:g} to {MAX_RATE_HZ:g} Hz"
             )
-        self.load = load or Loadout(vehicle_spec(DEFAULT_VEHICLE))
-        self.spec: VehicleSpec = self.load.spec
         self.gear_m = self.spec.gear_m
         self.footprint = model_footprint(self.spec.jsbsim_root, self.spec.model)
         self.motor_volts = motor_volts(self.spec.jsbsim_root, self.spec.model)
         self.log = _logger(verbose)
         self.plane = plane
-        self.dt = 1.0 / rate_hz
+        self.dt = 1.0 / self.rate_hz
         pack, soc = self.spec.pack, self.load.battery_soc
         self.battery = Battery(pack, self.dt, soc, air_temperature_c) if battery else None
         self._ratio = 1.0
@@ -388,20 +390,23 @@ class Quadcopter:
             self.draw(1)
         return ok
 
-    def draw(self, steps: int) -> None:
-        """Draw from the pack the motors' power now held over ``steps`` steps (the pack's
-        time constants are seconds: a tick of a few steps at one power is exact enough), and
-        scale the held commands to its voltage."""
-        b = self.battery
-        if b is None:
-            return
+    def motor_power_w(self) -> float:
+        """The motors' electrical power now, W (what :meth:`step` draws from the pack)."""
         e, a = self._esc, self._amps
         p = 0.0
         for i in range(4):
             w = e[i]() * a[i]()
             if w > 0.0:
                 p += w
-        v = b.step(p * self.motor_volts, steps)
+        return p * self.motor_volts
+
+    def draw(self, steps: int, power_w: float | None = None) -> None:
+        """Draw from the pack ``power_w`` (default: the motors' power now) held over ``steps``
+        steps, and scale the held commands to its voltage."""
+        b = self.battery
+        if b is None:
+            return
+        v = b.step(self.motor_power_w() if power_w is None else power_w, steps)
         r = v / self.motor_volts
         if r < 1.0 or self._ratio < 1.0:
             self._ratio = r if r < 1.0 else 1.0

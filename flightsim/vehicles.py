@@ -50,11 +50,15 @@ class VehicleSpec:
     gains: Gains
     limits: Limits = field(default_factory=Limits)
     sources: str = ""
+    # the physics rate (Hz): the coarsest step at which halving it changes the tracking, the
+    # step responses and the checks by less than benchmarks/flight_rate.py's tolerances, and the
+    # lowest the vehicle may be flown at (docs/design.md, "The flight loop")
+    rate_hz: float = 500.0
 
     def __post_init__(self) -> None:
         require_numbers(
             self,
-            ["mass_kg", "gear_m", "max_speed_mps", "max_climb_mps", "max_descent_mps",
+            ["mass_kg", "gear_m", "rate_hz", "max_speed_mps", "max_climb_mps", "max_descent_mps",
              "max_tilt_deg", "max_rate_deg_s", "max_yaw_rate_deg_s", "max_wind_mps"],
             positive=True,
             label=f"vehicle {self.name}",
@@ -245,6 +249,10 @@ _register(
             descent_max_mps=5.0,
         ),
         sources="DJI Matrice 300 RTK spec and Payload-SDK pages; drag, motor and inertia estimated",
+        # benchmarks/flight_rate.py --rate 250: 250 Hz tracks and steps as 500 Hz does, but
+        # its rate loop chatters (the ESC command's mean change a step 0.020 against 0.0044) and
+        # draws 6 % more energy on real_dem: a 250 Hz step needs gains designed for it
+        rate_hz=500.0,
     )
 )
 DEFAULT_VEHICLE = "f450"
