@@ -225,17 +225,21 @@ class Controller:
         vsz = min(max(vsz, -lim.descent_max_mps), lim.climb_max_mps)
         ex, ey, ez = vsx - s.vx, vsy - s.vy, vsz - s.vz
         # measured acceleration (for the D term on measurement), low-passed
-        if self.prev_v is None:
-            self.prev_v = (s.vx, s.vy, s.vz)
-        a_meas = [(c - p) / dt for c, p in zip((s.vx, s.vy, s.vz), self.prev_v, strict=True)]
-        self.prev_v = (s.vx, s.vy, s.vz)
+        svx, svy, svz = s.vx, s.vy, s.vz
+        pv = self.prev_v
+        qx, qy, qz = pv if pv is not None else (svx, svy, svz)
+        self.prev_v = (svx, svy, svz)
         alpha = 0.5
-        self.acc_f = [self.acc_f[i] + alpha * (a_meas[i] - self.acc_f[i]) for i in range(3)]
+        fx, fy, fz = self.acc_f
+        fx += alpha * ((svx - qx) / dt - fx)
+        fy += alpha * ((svy - qy) / dt - fy)
+        fz += alpha * ((svz - qz) / dt - fz)
+        self.acc_f = [fx, fy, fz]
         iv = self.iv
         # velocity PID + acceleration feed-forward
-        asx = ax + g.vel_p * ex + iv[0] - g.vel_d * self.acc_f[0]
-        asy = ay + g.vel_p * ey + iv[1] - g.vel_d * self.acc_f[1]
-        asz = az + g.vel_z_p * ez + iv[2] - g.vel_z_d * self.acc_f[2]
+        asx = ax + g.vel_p * ex + iv[0] - g.vel_d * fx
+        asy = ay + g.vel_p * ey + iv[1] - g.vel_d * fy
+        asz = az + g.vel_z_p * ez + iv[2] - g.vel_z_d * fz
         # vertical priority: the vertical demand first, within its limits, the integrator's
         # upward share on top of them: it makes up thrust the static thrust curve promises
         # and the rotors do not give (air flowing through tilted rotors in a strong wind)

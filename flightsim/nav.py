@@ -155,6 +155,20 @@ class Navigator:
             p, q, r,
         )  # fmt: skip
 
+    def step_inner(self, s: State, est: State, attitude: bool) -> None:
+        """:meth:`step` on a step between the controller's position updates: the estimate's body
+        rates (and, if ``attitude``, its attitude) written into ``est``, the rest left as it
+        was; ``s`` needs its true body rates only (no sensor but the IMU samples on such a
+        step: the flight loop's ticks keep the filter's on their first steps)."""
+        self._advance(s, self.w_prev, self.force())
+        self.w_prev = (s.p, s.q, s.r)
+        est.p, est.q, est.r = self.rates
+        if attitude:
+            o = self.out
+            r20 = o[12]
+            est.pitch = -math.asin(r20 if -1.0 < r20 < 1.0 else (1.0 if r20 > 0.0 else -1.0))
+            est.roll, est.yaw = math.atan2(o[13], o[14]), math.atan2(o[9], o[6])
+
     def _advance(self, s: State, w, f) -> None:
         """One physics step: the IMU's sample over it, the output carried on, a tick if due."""
         dt = self.dt

@@ -248,7 +248,8 @@ def fly(
     )
     att_every = getattr(controller, "att_every", 1)
     power = vehicle.motor_power_w if tick > 1 and battery is not None else None
-    s_in = State(*([0.0] * 12)) if tick > 1 else None
+    s_in = State(*([0.0] * 12)) if tick > 1 else None  # the truth on a tick's later steps
+    est_in = State(*([0.0] * 12)) if tick > 1 else None  # the estimate on them
     reach_m = REACH_M + tick * dt * 20.0  # 20 m/s: beyond any vehicle's speed over one tick
     run = vehicle.fdm.run if tick > 1 else None
     k = 0
@@ -343,19 +344,19 @@ def fly(
         # ------------------------------------------------ the tick's later steps: inner loops only
         for j in range(1, n):
             kj = k + j
-            if nav is None and kj % att_every == 0:
-                read_attitude(s_in)
             read_rates(s_in)
             tj = kj * dt
             i = int(tj / ref_dt)
             point = points[i] if i < n_ref else hold
             if nav is None:
+                if kj % att_every == 0:
+                    read_attitude(s_in)
                 u = controller.step(s_in, point)
             else:
-                est = nav.step(s_in)
+                nav.step_inner(s_in, est_in, kj % att_every == 0)
                 if shift is not None:
                     point, shift = _shifted(point, shift, 1.0 - (tj - lift_t) / START_BLEND_S)
-                u = controller.step(est, point)
+                u = controller.step(est_in, point)
             vehicle.set_motors(u)
             sat_steps += d.motor_saturated
             tilt_steps += d.tilt_limited

@@ -392,12 +392,10 @@ class Quadcopter:
 
     def motor_power_w(self) -> float:
         """The motors' electrical power now, W (what :meth:`step` draws from the pack)."""
-        e, a = self._esc, self._amps
-        p = 0.0
-        for i in range(4):
-            w = e[i]() * a[i]()
-            if w > 0.0:
-                p += w
+        (e0, e1, e2, e3), (a0, a1, a2, a3) = self._esc, self._amps  # unrolled: every step
+        w0, w1, w2, w3 = e0() * a0(), e1() * a1(), e2() * a2(), e3() * a3()
+        p = (w0 if w0 > 0.0 else 0.0) + (w1 if w1 > 0.0 else 0.0)
+        p += (w2 if w2 > 0.0 else 0.0) + (w3 if w3 > 0.0 else 0.0)
         return p * self.motor_volts
 
     def draw(self, steps: int, power_w: float | None = None) -> None:
