@@ -41,6 +41,7 @@ from .exits import (
     timeout_s,
     took_off,
 )
+from .ground import Ground
 from .log import FlightLog, LogBuffer
 from .nav import Navigator
 from .parts import FlightController, Vehicle, default_controller, make_vehicle
@@ -83,39 +84,6 @@ class FlightConfig:
             raise InputError(
                 f"log rate {self.log_hz!r} Hz must be from 1 Hz to the simulation rate"
             )
-
-
-class _Ground:
-    """Bilinear terrain height at one point at a time, caching the current cell's coefficients.
-
-    Comparisons rather than min/max calls, and the grid's numbers held here: this runs every step.
-    """
-
-    def __init__(self, terrain) -> None:
-        self.coef = terrain._coef
-        self.x0, self.y0, self.dx, self.dy = terrain.x0_m, terrain.y0_m, terrain.dx_m, terrain.dy_m
-        ny, self.nx = terrain.shape
-        self.fx_max, self.fy_max = self.nx - 1.0, ny - 1.0
-        self.i_max, self.j_max = self.nx - 2, ny - 2
-        self.cell = (-1, -1)
-        self.c = (0.0, 0.0, 0.0, 0.0)
-
-    def __call__(self, x: float, y: float) -> float:
-        fx = (x - self.x0) / self.dx
-        fx = 0.0 if fx < 0.0 else (self.fx_max if fx > self.fx_max else fx)
-        fy = (y - self.y0) / self.dy
-        fy = 0.0 if fy < 0.0 else (self.fy_max if fy > self.fy_max else fy)
-        i, j = int(fx), int(fy)
-        if i > self.i_max:
-            i = self.i_max
-        if j > self.j_max:
-            j = self.j_max
-        if (i, j) != self.cell:
-            self.cell = (i, j)
-            self.c = tuple(self.coef[j * (self.nx - 1) + i].tolist())
-        tx, ty = fx - i, fy - j
-        c0, c1, c2, c3 = self.c
-        return c0 + tx * (c1 + ty * c3) + ty * c2
 
 
 def _seed(seed) -> int:
@@ -175,7 +143,7 @@ def fly(
             f"log rate {config.log_hz!r} Hz must be from 1 Hz to the simulation rate ({rate_hz:g} Hz)"
         )
     t_wall = time.perf_counter()
-    ground = _Ground(scene.terrain)
+    ground = Ground(scene.terrain)
     x0, y0, z0 = reference.pos[0].tolist()
     h0 = ground(x0, y0)
     if z0 < h0 - START_BELOW_TOLERANCE_M:
