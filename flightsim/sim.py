@@ -281,7 +281,7 @@ def fly(
             airborne = took_off(clear)
         if clear < contact.near_m:
             exit_ = contact(t, state, h, vehicle.on_ground(), airborne)
-        if exit_ is None and state.z <= top:
+        if exit_ is None and n == 1 and state.z <= top:  # a whole tick: none within reach
             exit_ = hit_building(t, state, boxes, buildings, margin) or hit_prism(
                 t, state, footprints, prisms, margin
             )
