@@ -1,15 +1,22 @@
-"""Flight speed: the closed loop's real-time factor at 500 Hz, and its cost against bare JSBSim,
-for each vehicle.
+"""Flight speed: the closed loop's real-time factor at the vehicle's rate, and its cost against
+bare JSBSim, for each vehicle.
 
 In one run on this machine, for each vehicle of ``flightsim.vehicles``:
-- bare JSBSim: ``FGFDMExec.run()`` of the vehicle's model at 500 Hz with fixed motor commands;
+- bare JSBSim: ``FGFDMExec.run()`` of the vehicle's model at its rate (``VehicleSpec.rate_hz``)
+  with fixed motor commands, in a hover;
 - the closed loop: ``flightsim.sim.fly_scene`` of the ``real_dem`` plan (PSOBA, seed 1) in calm
   air flown by that vehicle on the true state (``--sensors PROFILE``: on that sensor profile,
   through the navigation filter), timed around the call: building the vehicle and the controller,
   then the whole flight (state read-out, terrain under the vehicle, wind profile, battery,
   controller, logging, exit tests);
-and prints steps per second of both, the real-time factor of the closed loop (target ≥ 50×), and
-the ratio of one closed-loop step to one bare step (target ≤ 3×).
+and prints steps per second of both, the real-time factor of the closed loop, and the ratio of
+one closed-loop step to one bare step (targets: ≤ 1.3 on ``ideal`` sensors, ≤ 1.6 on a profile
+with the navigation filter).
+
+Times are the process's CPU time (``time.process_time``), not the wall clock: on a shared
+machine other processes' work then does not count against either side. The bare steps are timed
+before and after the closed loop and their mean taken, the two printed (their spread says how
+steady the machine was).
 
     python benchmarks/flight_speed.py [--vehicle f450] [--sensors standard]
 """
@@ -47,31 +54,41 @@ def main() -> None:
     ref = timed_reference(p.curve)
     for name in [args.vehicle] if args.vehicle else list(VEHICLES):
         load = Loadout(VEHICLES[name])
-        q = Quadcopter(TangentPlane(36.5, -84.0), 500.0, load=load)
+        q = Quadcopter(TangentPlane(36.5, -84.0), load=load)  # at the vehicle's rate
         u = load.plant.hover_throttle
         q.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
         q.set_turbulence(0, 0.0)
         q.set_motors((u, u, u, u))
         run = q.fdm.run
-        t = time.perf_counter()
-        for _ in range(args.bare_steps):
-            run()
-        bare = (time.perf_counter() - t) / args.bare_steps
 
-        t = time.perf_counter()
+        def bare_step(run=run) -> float:
+            t = time.process_time()
+            for _ in range(args.bare_steps):
+                run()
+            return (time.process_time() - t) / args.bare_steps
+
+        before = bare_step()
+        t = time.process_time()
         log = fly_scene(scene, ref, Wind(), seed=1, load=load, sensors=args.sensors)
-        wall = time.perf_counter() - t
+        wall = time.process_time() - t
+        after = bare_step()
+        bare = 0.5 * (before + after)
         closed = wall / log.steps
+        target = 1.3 if args.sensors == "ideal" else 1.6
         print(
-            f"{name}: bare JSBSim at 500 Hz: {1 / bare:9.0f} steps/s ({1 / bare / 500:5.0f}× real time)"
+            f"{name}: bare JSBSim at {q.rate_hz:g} Hz: {1 / bare:9.0f} steps/s "
+            f"({1 / bare / q.rate_hz:5.0f}× real time; "
+            f"{1 / before:.0f} before, {1 / after:.0f} after the closed loop)"
         )
         print(
-            f"{name}: closed loop on {args.scene}, {args.sensors} sensors: {1 / closed:9.0f} steps/s "
-            f"({log.duration_s / wall:5.0f}× real time), {log.duration_s:.0f} s flown in {wall:.1f} s, "
+            f"{name}: closed loop on {args.scene}, {args.sensors} sensors at {log.rate_hz:g} Hz: "
+            f"{1 / closed:9.0f} steps/s "
+            f"({log.duration_s / wall:5.0f}× real time), {log.duration_s:.0f} s flown in {wall:.1f} s of CPU, "
             f"{log.status.value}"
         )
         print(
-            f"{name}: one closed-loop step costs {closed / bare:.2f} bare JSBSim steps (target ≤ 3)"
+            f"{name}: one closed-loop step costs {closed / bare:.2f} bare JSBSim steps "
+            f"(target ≤ {target})"
         )
 
 

@@ -23,7 +23,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from psoba.errors import InputError, require_numbers
-from psoba.geometry import box_table, prism_table
+from psoba.geometry import box_table, first_box_hit, first_prism_hit, prism_table
 from psoba.scene import Scene, Wind
 
 from .exits import (
@@ -41,11 +41,13 @@ from .exits import (
     timeout_s,
     took_off,
 )
+from .ground import Ground
 from .log import FlightLog, LogBuffer
 from .nav import Navigator
 from .parts import FlightController, Vehicle, default_controller, make_vehicle
 from .sensors import SensorProfile, sensor_profile
 from .trajectory import Reference
+from .vehicle import State
 
 __all__ = ["ExitStatus", "FlightConfig", "FlightLog", "fly", "fly_scene"]
 
@@ -53,6 +55,7 @@ START_ON_GROUND_M = 0.3  # a reference starting less than this above the terrain
 START_BELOW_TOLERANCE_M = 1e-6  # a start this little below the terrain is rounding, not an error
 LIFT_OFF_M = 0.05  # a vehicle started on its gear has lifted off once its CG is this much higher
 START_BLEND_S = 5.0  # with sensors: the reference is moved from the estimate's start over this
+REACH_M = 0.5  # a tick runs whole only this far (and its motion's) from the terrain and buildings
 
 
 @dataclass(frozen=True)
@@ -81,39 +84,6 @@ class FlightConfig:
             raise InputError(
                 f"log rate {self.log_hz!r} Hz must be from 1 Hz to the simulation rate"
             )
-
-
-class _Ground:
-    """Bilinear terrain height at one point at a time, caching the current cell's coefficients.
-
-    Comparisons rather than min/max calls, and the grid's numbers held here: this runs every step.
-    """
-
-    def __init__(self, terrain) -> None:
-        self.coef = terrain._coef
-        self.x0, self.y0, self.dx, self.dy = terrain.x0_m, terrain.y0_m, terrain.dx_m, terrain.dy_m
-        ny, self.nx = terrain.shape
-        self.fx_max, self.fy_max = self.nx - 1.0, ny - 1.0
-        self.i_max, self.j_max = self.nx - 2, ny - 2
-        self.cell = (-1, -1)
-        self.c = (0.0, 0.0, 0.0, 0.0)
-
-    def __call__(self, x: float, y: float) -> float:
-        fx = (x - self.x0) / self.dx
-        fx = 0.0 if fx < 0.0 else (self.fx_max if fx > self.fx_max else fx)
-        fy = (y - self.y0) / self.dy
-        fy = 0.0 if fy < 0.0 else (self.fy_max if fy > self.fy_max else fy)
-        i, j = int(fx), int(fy)
-        if i > self.i_max:
-            i = self.i_max
-        if j > self.j_max:
-            j = self.j_max
-        if (i, j) != self.cell:
-            self.cell = (i, j)
-            self.c = tuple(self.coef[j * (self.nx - 1) + i].tolist())
-        tx, ty = fx - i, fy - j
-        c0, c1, c2, c3 = self.c
-        return c0 + tx * (c1 + ty * c3) + ty * c2
 
 
 def _seed(seed) -> int:
@@ -173,7 +143,7 @@ def fly(
             f"log rate {config.log_hz!r} Hz must be from 1 Hz to the simulation rate ({rate_hz:g} Hz)"
         )
     t_wall = time.perf_counter()
-    ground = _Ground(scene.terrain)
+    ground = Ground(scene.terrain)
     x0, y0, z0 = reference.pos[0].tolist()
     h0 = ground(x0, y0)
     if z0 < h0 - START_BELOW_TOLERANCE_M:
@@ -235,7 +205,23 @@ def fly(
     weather = getattr(vehicle, "update_weather", None)
     weather_every = getattr(vehicle, "weather_every", 10)
     battery_state = vehicle.battery_state if battery is not None else _no_battery
-    for k in range(n_steps):
+    # Ticks: away from the terrain and the buildings the loop runs a tick of ``tick`` physics
+    # steps at once (the default controller's position rate): everything below runs on the
+    # tick's first step, the later steps of the tick only the controller's inner loops on the
+    # attitude (at the controller's ``att_every``) and body rates read fresh; near a contact every step is a tick.
+    tick = _tick_steps(vehicle, controller, nav, log_every, check_every)
+    read_rates, read_attitude = (
+        getattr(vehicle, "read_rates", None),
+        getattr(vehicle, "read_attitude", None),
+    )
+    att_every = getattr(controller, "att_every", 1)
+    power = vehicle.motor_power_w if tick > 1 and battery is not None else None
+    s_in = State(*([0.0] * 12)) if tick > 1 else None  # the truth on a tick's later steps
+    est_in = State(*([0.0] * 12)) if tick > 1 else None  # the estimate on them
+    reach_m = REACH_M + tick * dt * 20.0  # 20 m/s: beyond any vehicle's speed over one tick
+    run = vehicle.fdm.run if tick > 1 else None
+    k = 0
+    while k < n_steps:
         t = k * dt
         i = int(t / ref_dt)
         point = points[i] if i < n_ref else hold
@@ -269,13 +255,33 @@ def fly(
         sat_steps += d.motor_saturated
         tilt_steps += d.tilt_limited
         vehicle.set_terrain(h)
-        vehicle.step()
+        n = (
+            tick
+            if tick > 1
+            and k % tick == 0
+            and k + tick <= n_steps
+            and airborne
+            and clear > contact.near_m + reach_m
+            and not (
+                state.z <= top + reach_m
+                and (
+                    first_box_hit(boxes, state.x, state.y, state.z, margin + reach_m) >= 0
+                    or first_prism_hit(footprints, state.x, state.y, state.z, margin + reach_m) >= 0
+                )
+            )
+            else 1
+        )
+        if n == 1:
+            vehicle.step()
+        else:
+            vehicle.step(draw=False)
+            power_w = power() if power is not None else 0.0
         # ------------------------------------------------ exits: contacts every physics step, control at CHECK_HZ
         if not airborne:
             airborne = took_off(clear)
         if clear < contact.near_m:
             exit_ = contact(t, state, h, vehicle.on_ground(), airborne)
-        if exit_ is None and state.z <= top:
+        if exit_ is None and n == 1 and state.z <= top:  # a whole tick: none within reach
             exit_ = hit_building(t, state, boxes, buildings, margin) or hit_prism(
                 t, state, footprints, prisms, margin
             )
@@ -303,7 +309,33 @@ def fly(
         if progress is not None and t >= next_progress:
             progress(t, t_end_ref)
             next_progress += 1.0
+        # ------------------------------------------------ the tick's later steps: inner loops only
+        for j in range(1, n):
+            kj = k + j
+            read_rates(s_in)
+            tj = kj * dt
+            i = int(tj / ref_dt)
+            point = points[i] if i < n_ref else hold
+            if nav is None:
+                if kj % att_every == 0:
+                    read_attitude(s_in)
+                u = controller.step(s_in, point)
+            else:
+                nav.step_inner(s_in, est_in, kj % att_every == 0)
+                if shift is not None:
+                    point, shift = _shifted(point, shift, 1.0 - (tj - lift_t) / START_BLEND_S)
+                u = controller.step(est_in, point)
+            vehicle.set_motors(u)
+            sat_steps += d.motor_saturated
+            tilt_steps += d.tilt_limited
+            run()
+            if power is not None:
+                power_w += power()
+        if n > 1 and power is not None:  # the pack: the mean of the tick's steps' power
+            vehicle.draw(n, power_w / n)
+        k += n
         state = vehicle.state()  # the state after this step, what the next command acts on
+    k = min(k, n_steps - 1) if exit_ is None else k
     status, message = exit_ if exit_ is not None else timed_out(timeout)
     steps = k + 1
     return FlightLog(
@@ -321,6 +353,22 @@ def fly(
         **_battery_figures(battery),
         sensors=profile.name,
     )
+
+
+def _tick_steps(vehicle, controller, nav, log_every: int, check_every: int) -> int:
+    """Physics steps in a tick: the controller's position period (``pos_every``, the default
+    cascade's), a divisor of the log's, the checks', the weather's and the filter's periods, so
+    that each of them falls on a tick's first step; 1 (every step a tick) for a controller or
+    a vehicle without the inner loops' read-outs (``read_rates``, ``read_attitude``) or with
+    an ESC delay."""
+    every = getattr(controller, "pos_every", 1)
+    if getattr(vehicle, "read_rates", None) is None or getattr(vehicle, "esc_delay_steps", 1):
+        return 1
+    for period in (log_every, check_every, getattr(vehicle, "weather_every", 1)):
+        every = math.gcd(every, period)
+    if nav is not None:
+        every = math.gcd(every, nav.every)
+    return every
 
 
 def _shifted(point, shift, w: float):
@@ -369,14 +417,14 @@ def fly_scene(
     config: FlightConfig | None = None,
     progress=None,
     *,
-    rate_hz: float = 500.0,
+    rate_hz: float | None = None,
     verbose: bool = False,
     load=None,
     sensors: SensorProfile | str | None = None,
     sensor_seed: int | None = None,
 ) -> FlightLog:
     """:func:`fly` with the default parts: the scene's vehicle (``load``: another,
-    ``flightsim.vehicles.Loadout``) at ``rate_hz`` (``verbose``: JSBSim's messages through to
+    ``flightsim.vehicles.Loadout``) at ``rate_hz`` (None: the vehicle's own) (``verbose``: JSBSim's messages through to
     the terminal) under the cascade designed for it; ``sensors``, ``sensor_seed`` as for
     :func:`fly`."""
     vehicle = make_vehicle(scene, rate_hz, verbose, load)

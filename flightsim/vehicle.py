@@ -47,13 +47,14 @@ from .frames import (
     euler_ned_from_enu,
     flu_from_frd,
     ned_from_enu,
+    wrap_pi,
 )
+from .jsbsim_log import _logger
 from .turbulence import Dryden, wind_factor
 from .vehicles import DEFAULT_VEHICLE, Loadout, VehicleSpec, vehicle_spec
 
 MOTORS = ("FR", "AL", "FL", "AR")
 WEATHER_EVERY = 10  # steps between updates of the mean wind's profile and the turbulence
-MIN_RATE_HZ = 500.0  # below this JSBSim's F450 results depend on the step
 MAX_RATE_HZ = 5000.0  # above this a finer step only costs time
 
 
@@ -64,48 +65,6 @@ def new_fdm(spec: VehicleSpec) -> jsbsim.FGFDMExec:
     if not fdm.load_model(spec.model):
         raise RuntimeError(f"JSBSim could not load the {spec.model} model from {spec.jsbsim_root}")
     return fdm
-
-
-class _Log(jsbsim.FGLogger):
-    """Collects JSBSim's log records; prints them only when asked."""
-
-    def __init__(self, verbose: bool = False) -> None:
-        super().__init__()
-        self.verbose = verbose
-        self.records: list[str] = []
-        self._buf: list[str] = []
-
-    def set_level(self, level) -> None:
-        self._buf = []
-
-    def file_location(self, filename, line) -> None:
-        pass
-
-    def message(self, text) -> None:
-        self._buf.append(str(text))
-
-    def format(self, fmt) -> None:
-        pass
-
-    def flush(self) -> None:
-        text = "".join(self._buf).strip()
-        self._buf = []
-        if text:
-            self.records.append(text)
-            if self.verbose:
-                print(f"[jsbsim] {text}")
-
-
-_LOGGER: _Log | None = None
-
-
-def _logger(verbose: bool) -> _Log:
-    global _LOGGER
-    if _LOGGER is None:
-        _LOGGER = _Log(verbose)
-        jsbsim.set_logger(_LOGGER)
-    _LOGGER.verbose = verbose
-    return _LOGGER
 
 
 @dataclass(slots=True)
@@ -131,7 +90,8 @@ class Quadcopter:
 
     Args:
         plane: the tangent plane that maps local ENU to geodetic for JSBSim.
-        rate_hz: simulation rate (≥ 500 Hz: JSBSim's results for these models depend on the step).
+        rate_hz: simulation rate; None: the vehicle's own (``VehicleSpec.rate_hz``, also the
+            lowest allowed: below it the model's results depend on the step).
         verbose: let JSBSim's messages through to the terminal.
         esc_delay_steps: a pure transport delay of the motor commands, in steps (calls of
             ``set_motors``, one a step): a test of the controller's delay margin. 0: none.
@@ -151,32 +111,34 @@ class Quadcopter:
     def __init__(
         self,
         plane: TangentPlane,
-        rate_hz: float = 500.0,
+        rate_hz: float | None = None,
         verbose: bool = False,
         esc_delay_steps: int = 0,
         load: Loadout | None = None,
         battery: bool = True,
         air_temperature_c: float | None = None,
     ) -> None:
-        self.rate_hz = rate_hz
+        self.load = load or Loadout(vehicle_spec(DEFAULT_VEHICLE))
+        self.spec: VehicleSpec = self.load.spec
+        self.rate_hz = self.spec.rate_hz if rate_hz is None else rate_hz
         self.air_temperature_c = air_temperature_c
         require_numbers(self, ["rate_hz"], positive=True, label="simulation")
         require_int(esc_delay_steps, "esc_delay_steps", 0)
         self.esc_delay_steps = int(esc_delay_steps)
         self._queue: deque = deque()
-        if not MIN_RATE_HZ <= rate_hz <= MAX_RATE_HZ:
+        low = self.spec.rate_hz
+        if not low <= self.rate_hz <= MAX_RATE_HZ:
             raise InputError(
-                f"simulation rate {rate_hz!r} Hz cannot be run: the vehicle models need 500 Hz or "
-                "more (and more than 5000 Hz only wastes time); give a rate from 500 to 5000 Hz"
+                f"simulation rate {self.rate_hz!r} Hz cannot be run: the {self.spec.name} model "
+                f"needs {low:g} Hz or more (and more than {MAX_RATE_HZ:g} Hz only wastes time); "
+                f"give a rate from {low:g} to {MAX_RATE_HZ:g} Hz"
             )
-        self.load = load or Loadout(vehicle_spec(DEFAULT_VEHICLE))
-        self.spec: VehicleSpec = self.load.spec
         self.gear_m = self.spec.gear_m
         self.footprint = model_footprint(self.spec.jsbsim_root, self.spec.model)
         self.motor_volts = motor_volts(self.spec.jsbsim_root, self.spec.model)
         self.log = _logger(verbose)
         self.plane = plane
-        self.dt = 1.0 / rate_hz
+        self.dt = 1.0 / self.rate_hz
         pack, soc = self.spec.pack, self.load.battery_soc
         self.battery = Battery(pack, self.dt, soc, air_temperature_c) if battery else None
         self._ratio = 1.0
@@ -379,23 +341,44 @@ class Quadcopter:
         """The ground height (m) under the vehicle, for JSBSim's ground contact."""
         self._set_terrain(ground_m / FT)
 
-    def step(self) -> bool:
-        """Advance one step of ``dt`` and draw its energy from the pack; False if JSBSim stopped."""
+    def step(self, draw: bool = True) -> bool:
+        """Advance one step of ``dt`` and draw its energy from the pack (``draw``: False, the
+        caller draws it with :meth:`draw`); False if JSBSim stopped."""
         ok = self.fdm.run()
-        b = self.battery
-        if b is not None:
-            e, a = self._esc, self._amps
-            p = 0.0
-            for i in range(4):
-                w = e[i]() * a[i]()
-                if w > 0.0:
-                    p += w
-            v = b.step(p * self.motor_volts)
-            r = v / self.motor_volts
-            if r < 1.0 or self._ratio < 1.0:
-                self._ratio = r if r < 1.0 else 1.0
-                self._apply(self._raw)  # the held commands at the new voltage
+        if draw and self.battery is not None:
+            self.draw(1)
         return ok
+
+    def motor_power_w(self) -> float:
+        """The motors' electrical power now, W (what :meth:`step` draws from the pack)."""
+        (e0, e1, e2, e3), (a0, a1, a2, a3) = self._esc, self._amps  # unrolled: every step
+        w0, w1, w2, w3 = e0() * a0(), e1() * a1(), e2() * a2(), e3() * a3()
+        p = (w0 if w0 > 0.0 else 0.0) + (w1 if w1 > 0.0 else 0.0)
+        p += (w2 if w2 > 0.0 else 0.0) + (w3 if w3 > 0.0 else 0.0)
+        return p * self.motor_volts
+
+    def draw(self, steps: int, power_w: float | None = None) -> None:
+        """Draw from the pack ``power_w`` (default: the motors' power now) held over ``steps``
+        steps, and scale the held commands to its voltage."""
+        b = self.battery
+        if b is None:
+            return
+        v = b.step(self.motor_power_w() if power_w is None else power_w, steps)
+        r = v / self.motor_volts
+        if r < 1.0 or self._ratio < 1.0:
+            self._ratio = r if r < 1.0 else 1.0
+            self._apply(self._raw)  # the held commands at the new voltage
+
+    def read_rates(self, s: State) -> None:
+        """Write the body rates now into ``s`` (the rest of it is left as it was): what the
+        rate loop acts on, every step."""
+        p, q, r = self._rates
+        s.p, s.q, s.r = p(), -q(), -r()
+
+    def read_attitude(self, s: State) -> None:
+        """Write the attitude now into ``s`` (the rest of it is left as it was)."""
+        phi, theta, psi = self._euler
+        s.roll, s.pitch, s.yaw = phi(), -theta(), wrap_pi(1.5707963267948966 - psi())
 
     def battery_state(self) -> tuple[float, float, float]:
         """(state of charge, terminal voltage V, current A) of the pack now (nan without one)."""
