@@ -6,7 +6,7 @@
 After the nominal flight, the plan is flown N more times, flight k under the conditions
 ``validation.dispersions.Dispersion.draw(k)`` draws around the nominal's weather, vehicle and
 sensors (``validation.dispersions_run`` flies them), on the campaign executor
-(``validation.campaign.run.make_executor``: a local process pool of ``--workers`` processes, one
+(``validation.campaign.executors.make_executor``: a local process pool of ``--workers`` processes, one
 per core by default and never more than N, or a Dask cluster with ``--scheduler``), with a
 progress bar on a terminal (none with ``--quiet`` or when standard error is not one). A flight that raises in its worker, or
 whose worker dies, is a row with its ``error`` that counts as not flyable (check id
