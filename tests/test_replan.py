@@ -184,3 +184,61 @@ def test_campaign_rows_say_flyable_first_and_after_replanning():
     on = run_one({**task, "replan": 2})
     assert on["flyable_first"] == off["flyable"] and 1 <= on["attempts"] <= 3
     assert on["attempts"] == 1 or on["replan_outcome"].startswith("replanned")
+
+
+def _scripted_loop(monkeypatch, failed_per_attempt, change_kind):
+    """Run ``replanned`` on a small plan of ``paper`` with the flight replaced by a script: the
+    real judged outcome of the first plan, its checks failing as ``failed_per_attempt`` says
+    (check ids per attempt), and ``change`` replaced by one change of ``change_kind``."""
+    from dataclasses import replace
+
+    from validation import pipeline, replan
+
+    sc = load_scene("paper")
+    real = pipeline.judge(sc, plan(sc, "psoba", SMALL, rng=1), 1, sensors="ideal")
+    speeds, plans = [], []
+    script = iter(failed_per_attempt)
+
+    def judge(scene, p, seed, wind, limits, speed, **kw):
+        speeds.append(None if speed is None else speed.cruise_mps)
+        failing = set(next(script))
+        checks = tuple(replace(c, passed=c.id not in failing) for c in real.checks)
+        return replace(real, plan=p, checks=checks, verdict="unflyable" if failing else "flyable")
+
+    def planned(*a, **kw):
+        plans.append(kw.get("warm_start"))
+        return plan(*a, **kw)
+
+    def one_change(setup, fails, history, o):
+        f = fails[0]
+        slower = replace(setup, cruise_mps=setup.cruise_mps * 0.8)
+        return slower, [{"kind": change_kind, "check": f.check, "reason": "scripted"}], None
+
+    monkeypatch.setattr(pipeline, "judge", judge)
+    monkeypatch.setattr(replan, "plan", planned)
+    monkeypatch.setattr(replan, "change", one_change)
+    o = replan.replanned(sc, "psoba", 1, SMALL, replan=len(failed_per_attempt) - 1)
+    return o, speeds, plans
+
+
+def test_a_slower_speed_alone_flies_the_same_path_again(monkeypatch):
+    o, speeds, plans = _scripted_loop(monkeypatch, [["cross_track"], []], "cruise_speed")
+    assert len(plans) == 1  # planned once: the second attempt flies the first path, slower
+    assert o.attempts[1].plan is o.attempts[0].plan
+    cruise = load_scene("paper").mission.cruise_speed_mps
+    assert speeds[0] is None and speeds[1] == pytest.approx(0.8 * cruise)
+    assert o.attempts[1].entry["chosen"] and o.verdict == "flyable"
+
+
+def test_a_path_change_plans_again_from_the_previous_best(monkeypatch):
+    o, _, plans = _scripted_loop(monkeypatch, [["cross_track"], []], "obstacle_margin")
+    assert len(plans) == 2 and plans[0] is None
+    assert np.array_equal(plans[1], o.attempts[0].plan.nodes)
+
+
+def test_with_none_flyable_the_outcome_is_the_flown_attempt_failing_fewest(monkeypatch):
+    script = [["cross_track", "flown_tilt"], ["cross_track"], ["cross_track", "flown_tilt"]]
+    o, _, _ = _scripted_loop(monkeypatch, script, "obstacle_margin")
+    chosen = [a.entry["chosen"] for a in o.attempts]
+    assert chosen == [False, True, False] and o.verdict == "unflyable"
+    assert o.attempts[-1].entry["outcome"].startswith("out of attempts")

@@ -30,7 +30,7 @@ from pathlib import Path
 from psoba.scene import BUILTIN_SCENES
 
 from .dispersions import Dispersion, robustness
-from .dispersions_run import Robustness, fly_all, fly_conditions, nominal_sensors
+from .dispersions_run import Robustness, fly_all, fly_conditions, nominal_sensors, nominal_speed
 
 
 # ------------------------------------------------------------------ the command's flags
@@ -137,7 +137,7 @@ def runner(args, run):
 
             o = judge(scene, p, seed, c.wind, limits, vehicle=c.loadout(load))
         else:
-            o = fly_conditions(scene, p, c, d, limits, flight_progress)
+            o = fly_conditions(scene, p, c, d, limits, flight_progress, speed)
         o.timings_s["plan"] = plan_s
         which = {"index": k, "of": args.dispersions, "seed": c.seed, "conditions": c.as_dict()}
         return replace(o, seed=seed, dispersion=which)
@@ -184,7 +184,7 @@ def disperse(args, scene, o):
     spec = _scene_spec(args, scene)
     tasks = [
         {"scene": spec, "plan": o.plan, "limits": o.limits, "dispersion": d, "index": k,
-         "track": True}
+         "track": True, "speed": nominal_speed(o)}
         for k in range(n)
     ]  # fmt: skip
     t = time.perf_counter()

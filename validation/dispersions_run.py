@@ -79,6 +79,12 @@ def nominal_sensors(scene, sensors=None) -> str:
     return getattr(sensors, "name", None) or scene_sensors(scene, sensors).name
 
 
+def nominal_speed(o):
+    """The SpeedLimits the nominal flight of ``o`` flew (its reference's), or None when it was
+    not flown: the dispersed flights fly the same speeds."""
+    return o.reference.limits if o.reference is not None else None
+
+
 # ------------------------------------------------------------------ one flight
 _SCENES: dict[str, Any] = {}
 
@@ -92,8 +98,10 @@ def _scene(spec: str):
     return sc
 
 
-def fly_conditions(scene, plan, c: Conditions, d: Dispersion, limits, progress=None):
-    """Judge ``plan`` flown under the conditions ``c`` of the Dispersion ``d``: an Outcome."""
+def fly_conditions(scene, plan, c: Conditions, d: Dispersion, limits, progress=None, speed=None):
+    """Judge ``plan`` flown under the conditions ``c`` of the Dispersion ``d``: an Outcome.
+    ``speed``: the nominal flight's SpeedLimits (a replanned attempt may fly slower than the
+    scene's cruise speed); None: the scene's."""
     from .pipeline import judge
 
     return judge(
@@ -102,6 +110,7 @@ def fly_conditions(scene, plan, c: Conditions, d: Dispersion, limits, progress=N
         c.turbulence_seed,
         c.wind,
         limits,
+        speed,
         flight_progress=progress,
         vehicle=c.loadout(d.load),
         sensors=c.sensors,
@@ -140,7 +149,7 @@ def fly_one(task: dict) -> dict:
         if not p.feasible:
             row.update(flyable=False, failed=["plan_feasible"], metrics={}, error=None)
             return row
-        o = fly_conditions(_scene(task["scene"]), p, c, d, task["limits"])
+        o = fly_conditions(_scene(task["scene"]), p, c, d, task["limits"], speed=task.get("speed"))
         row.update(judged(o))
         if task.get("track") and o.log is not None:
             log = o.log
@@ -196,7 +205,7 @@ def fly_all(tasks: list[dict], executor, progress=None) -> list[dict]:
     return sorted(rows, key=lambda r: r["index"])
 
 
-def fly_here(scene, plan, d: Dispersion, n: int, limits) -> list[dict]:
+def fly_here(scene, plan, d: Dispersion, n: int, limits, speed=None) -> list[dict]:
     """The N flights in this process, one after another (a campaign's worker): rows only."""
     rows = []
     for k in range(n):
@@ -206,7 +215,7 @@ def fly_here(scene, plan, d: Dispersion, n: int, limits) -> list[dict]:
             row.update(flyable=False, failed=["plan_feasible"], metrics={}, error=None)
         else:
             try:
-                row.update(judged(fly_conditions(scene, plan, c, d, limits)))
+                row.update(judged(fly_conditions(scene, plan, c, d, limits, speed=speed)))
             except Exception as exc:
                 row.update(_failed(f"{type(exc).__name__}: {exc}"))
         rows.append(row)
@@ -217,7 +226,7 @@ def campaign_fields(scene, o, n: int, seed: int) -> dict[str, Any]:
     """A campaign row's dispersion fields: its plan (of the judged Outcome ``o``) flown N more
     times here, around ``o``'s conditions, with the run's seed."""
     d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), seed)
-    rows = fly_here(scene, o.plan, d, n, o.limits)
+    rows = fly_here(scene, o.plan, d, n, o.limits, nominal_speed(o))
     k = sum(r["flyable"] for r in rows)
     return {
         "dispersion_flights": n,
@@ -236,4 +245,5 @@ __all__ = [
     "fly_one",
     "judged",
     "nominal_sensors",
+    "nominal_speed",
 ]

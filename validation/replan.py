@@ -9,9 +9,12 @@ check the plan can act on (``replan_changes.ACTIONABLE``), each such failure bec
 with a reason (``replan_changes.change``), and the planner starts again from the previous best
 (``psoba.planner.plan(warm_start=…)``) with the seed :func:`attempt_seed` derives from the run's
 seed and the attempt's index; the flight keeps the run's seed (the same weather). This goes on
-for up to ``replan`` more attempts. The outcome is the first flyable attempt's, or, when none
-is, the last one's, with every attempt's reason. A failure the plan cannot act on (the
-navigation, a goal not reached without a failed limit) or a limit no path can meet ends it.
+for up to ``replan`` more attempts; a change of the speed alone flies the same path again, slower
+(the dispersed flights too). The outcome is the first flyable attempt's, or, when none is, that
+of the flown attempt that failed the fewest checks (the earliest of equals), with every
+attempt's reason. A failure the plan cannot act on (the navigation, a goal not reached without a
+failed limit), a limit no path can meet, or a plan the planner could not keep inside the
+tightened limits ends it.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ from psoba.planner import Plan, PlanParams, plan
 from .replan_changes import Setup, change, failures_of
 
 DEFAULT_REPLAN = 3
+FLIGHT_ONLY = ("cruise_speed",)  # changes of how a path is flown, not of the path
 
 
 def attempt_seed(seed: int, k: int) -> int:
@@ -111,15 +115,18 @@ def replanned(
     for k in range(replan + 1):
         s = attempt_seed(seed, k)
         t = time.perf_counter()
-        warm = None if prev is None else prev.plan.nodes
-        p = plan(
-            setup.scene,
-            algorithm,
-            setup.params,
-            rng=s,
-            callback=plan_progress if k == 0 else None,
-            warm_start=warm,
-        )
+        if prev is not None and changes and all(c["kind"] in FLIGHT_ONLY for c in changes):
+            p = prev.plan  # only how it is flown changed: the same path, flown so
+        else:
+            warm = None if prev is None else prev.plan.nodes
+            p = plan(
+                setup.scene,
+                algorithm,
+                setup.params,
+                rng=s,
+                callback=plan_progress if k == 0 else None,
+                warm_start=warm,
+            )
         plan_s = time.perf_counter() - t
         speed = None if k == 0 else SpeedLimits(cruise_mps=setup.cruise_mps)
         o = judge(
@@ -151,6 +158,8 @@ def replanned(
                 + ", ".join(f"{c['kind']} {c['old']} → {c['new']}" for c in changes)
                 + ")"
             )
+            e["outcome"] = f"not replanned: {e['limit']}"
+            break
         if not fails:
             failed = ", ".join(e["failed"])
             e["outcome"] = f"not replanned: {failed} failed, which the plan cannot act on"
@@ -168,7 +177,10 @@ def replanned(
             break
         e["outcome"] = "replanned: " + "; ".join(c["reason"] for c in changes)
         prev = Attempt(p, e)
-    chosen = next((i for i, a in enumerate(attempts) if a.entry["flyable"]), len(attempts) - 1)
+    chosen = next((i for i, a in enumerate(attempts) if a.entry["flyable"]), None)
+    if chosen is None:  # none flyable: the flown attempt that failed the fewest checks
+        flown = [i for i, o in enumerate(outcomes) if o.log is not None] or [len(attempts) - 1]
+        chosen = min(flown, key=lambda i: (len(attempts[i].entry["failed"]), i))
     attempts[chosen].entry["chosen"] = True
     o = outcomes[chosen]
     if o.robustness is not None and o.robustness.block["worst"].get("replay"):
@@ -198,12 +210,12 @@ def replay_chosen(args, scene, o, limits):
     """``--replay-dispersion K`` of a replanned run: flight K of the plan ``o`` chose, under
     the same draws as the run's (``validation.dispersions_cli.runner`` for the first plan)."""
     from .dispersions import Dispersion
-    from .dispersions_run import fly_conditions, nominal_sensors
+    from .dispersions_run import fly_conditions, nominal_sensors, nominal_speed
 
     k = args.replay_dispersion
     d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), o.seed)
     c = d.draw(k)
-    r = fly_conditions(scene, o.plan, c, d, limits)
+    r = fly_conditions(scene, o.plan, c, d, limits, speed=nominal_speed(o))
     r.timings_s["plan"] = o.timings_s.get("plan", 0.0)
     which = {"index": k, "of": args.dispersions, "seed": c.seed, "conditions": c.as_dict()}
     return replace(r, seed=o.seed, dispersion=which, attempts=o.attempts)
