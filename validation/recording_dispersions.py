@@ -136,7 +136,7 @@ def write_dispersions(rec, o) -> None:
     from flightsim.trajectory import cross_track
 
     from .recording import _colours
-    from .recording_rate import near, thin
+    from .recording_rate import POSE_FLOOR_S, near, thin
     from .recording_series import TOLERANCE, send
 
     sc, block = o.scene, r.block
@@ -210,7 +210,8 @@ def write_dispersions(rec, o) -> None:
             ),
             static=True,
         )
-        send(rec, "flight/dispersions/worst/vehicle", t, idx, archetype=rr.Transform3D,
+        pose = thin(t, np.column_stack([pos, quat]), tol, full, POSE_FLOOR_S)  # drawn latest-at
+        send(rec, "flight/dispersions/worst/vehicle", t, pose, archetype=rr.Transform3D,
              translation=pos, quaternion=quat)  # fmt: skip
         size = max(0.45, width / 400)
         rec.log(

@@ -19,6 +19,9 @@ import numpy as np
 
 FULL_RATE_S = 2.0  # full rate this long either side of every moment, s
 FLOOR_S = 1.0  # at least one sample this often, s
+# the 3-D entities (the vehicle, its setpoint) are drawn at their latest sample, not along a line
+# between samples: at least this often, so that a drawn vehicle is at most speed × 0.1 s behind
+POSE_FLOOR_S = 0.1
 ELLIPSOID_S = 1.0  # the 3σ ellipsoid's period outside the moments, s
 MAX_PASSES = 64  # refinement passes before every sample still out of tolerance is kept
 
@@ -61,15 +64,17 @@ def crossings(t: np.ndarray, values: np.ndarray, limit: float) -> list[float]:
     return [float(s) for s in t[1:][above[1:] != above[:-1]]]
 
 
-def _floor(t: np.ndarray) -> np.ndarray:
+def _floor(t: np.ndarray, period_s: float = FLOOR_S) -> np.ndarray:
     if len(t) < 2:
         return np.ones(len(t), bool)
-    return np.r_[True, np.diff(np.floor((t - t[0]) / FLOOR_S)) > 0]
+    return np.r_[True, np.diff(np.floor((t - t[0]) / period_s)) > 0]
 
 
-def thin(t: np.ndarray, y: np.ndarray, tol, keep: np.ndarray | None = None) -> np.ndarray:
+def thin(
+    t: np.ndarray, y: np.ndarray, tol, keep: np.ndarray | None = None, floor_s: float = FLOOR_S
+) -> np.ndarray:
     """The indices of ``y`` ((K,) or (K, m)) to log: those in ``keep`` (full rate), one every
-    ``FLOOR_S``, the first, the last and each column's extremes, and enough more that the line
+    ``floor_s`` (``FLOOR_S``; ``POSE_FLOOR_S`` for what is drawn in 3-D), the first, the last and each column's extremes, and enough more that the line
     through them stays within ``tol`` (a number, or one per column) of every sample
     (Douglas–Peucker, all segments refined together in each pass). Rows that are not finite
     are kept with their neighbours."""
@@ -79,7 +84,7 @@ def thin(t: np.ndarray, y: np.ndarray, tol, keep: np.ndarray | None = None) -> n
     if k <= 2:
         return np.arange(k)
     tol = np.broadcast_to(np.asarray(tol, float), (y2.shape[1],))
-    kept = _floor(t) if keep is None else keep | _floor(t)
+    kept = _floor(t, floor_s) if keep is None else keep | _floor(t, floor_s)
     kept[[0, -1]] = True
     bad = ~np.isfinite(y2).all(axis=1)
     if bad.any():

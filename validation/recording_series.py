@@ -14,7 +14,7 @@ import numpy as np
 from flightsim.trajectory import cross_track
 
 from .recording_nav import has_navigation, write_navigation
-from .recording_rate import crossings, moments, near, thin
+from .recording_rate import POSE_FLOOR_S, crossings, moments, near, thin
 
 # how far each thinned series may stray from every full-rate sample, in its unit
 TOLERANCE = {
@@ -103,7 +103,7 @@ def write_series(rec, o, limit: dict[str, float]) -> dict[str, int]:
     quat = attitude_enu(log.att[:, 0], -log.att[:, 1], np.pi / 2 - log.att[:, 2]).as_quat()
     pose = np.column_stack([log.pos, quat])
     tol = [TOLERANCE["position"]] * 3 + [TOLERANCE["quaternion"]] * 4
-    idx = thin(t, pose, tol, full)
+    idx = thin(t, pose, tol, full, POSE_FLOOR_S)
     rows["flight/vehicle"] = send(
         rec, "flight/vehicle", t, idx, archetype=rr.Transform3D, translation=log.pos,
         quaternion=quat,
@@ -118,7 +118,7 @@ def write_series(rec, o, limit: dict[str, float]) -> dict[str, int]:
         rr.Arrows3D(vectors=[(2 * size, 0, 0)], colors=[(255, 0, 0)]),
         static=True,
     )
-    idx = thin(t, log.pos_sp, TOLERANCE["position"], full)
+    idx = thin(t, log.pos_sp, TOLERANCE["position"], full, POSE_FLOOR_S)
     rows["flight/setpoint"] = send(
         rec, "flight/setpoint", t, idx, archetype=rr.Points3D, positions=log.pos_sp,
         radii=np.full(len(t), size / 2),
