@@ -75,7 +75,7 @@ def _record(o, path: Path, full_rate: bool = False) -> tuple[float, float]:
 
     saved = rate.thin, rate.periodic, series.thin
     if full_rate:  # every sample, as the recording was written before it was thinned
-        rate.thin = series.thin = lambda t, y, tol, keep=None: np.arange(len(t))
+        rate.thin = series.thin = lambda t, *rest, **kw: np.arange(len(t))
         rate.periodic = lambda t, period_s, keep: np.arange(len(t))
     try:
         t = time.perf_counter()
