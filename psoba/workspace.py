@@ -17,13 +17,15 @@ import threading
 
 import numpy as np
 
-_MAX_NAMES = 96  # a bound on what one workspace holds (a few megabytes at the paper's size)
-
 
 class Workspace:
     """Named work arrays: each name keeps one buffer, of which a request gets the leading part
     (a contiguous array of the asked shape, laid out as a fresh one); the buffer grows when a
     request does not fit. Batches of varying size (PSOBA's local-search points) reuse it too.
+
+    The names are the cost's own, a fixed set, and one per threat of the scene (``thr_K``): what a
+    workspace holds is one set of the arrays ``psoba.planner.working_memory`` counts, which a
+    plan's ``MEMORY_BUDGET`` bounds; nothing is dropped while the scene's cost lives.
 
     ``keep=False`` gives a workspace that allocates afresh on every request: the same code on
     arrays no later call overwrites (for results handed to callers).
@@ -43,8 +45,6 @@ class Workspace:
         key = (name, dtype)
         buf = self._arrays.get(key)
         if buf is None or buf.size < size:
-            if buf is None and len(self._arrays) >= _MAX_NAMES:
-                self._arrays.clear()
             # a quarter to spare: a batch a little larger than the last does not reallocate
             buf = self._arrays[key] = np.empty(size + size // 4, dtype)
         return buf[:size].reshape(shape)

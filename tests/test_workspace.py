@@ -64,3 +64,18 @@ def test_threads_do_not_share_work_arrays():
         t.join()
     for i in range(4):
         assert all(np.array_equal(g, want[i]) for g in got[i])
+
+
+def test_a_workspace_keeps_every_buffer_of_a_scene_with_many_threats():
+    # one name per threat: a hundred threats must not make every evaluation allocate afresh
+    from psoba.geometry import threat_distances
+    from psoba.scene import Threat
+
+    threats = [Threat(center_m=(float(k), 0.0, 10.0), radius_m=1.0, factor=1.0) for k in range(100)]
+    ws = Workspace()
+    xyz = np.random.default_rng(0).random((5, 20, 3))
+    first = threat_distances(threats, xyz, ws)
+    again = threat_distances(threats, xyz + 1.0, ws)
+    assert all(np.shares_memory(a, b) for a, b in zip(first, again, strict=True))
+    fresh = threat_distances(threats, xyz + 1.0)
+    assert all(np.array_equal(a, b) for a, b in zip(again, fresh, strict=True))
