@@ -184,6 +184,11 @@ def test_campaign_rows_say_flyable_first_and_after_replanning():
     on = run_one({**task, "replan": 2})
     assert on["flyable_first"] == off["flyable"] and 1 <= on["attempts"] <= 3
     assert on["attempts"] == 1 or on["replan_outcome"].startswith("replanned")
+    # the row's plan_time_s and nfev are the chosen plan's; the totals count every plan made
+    assert off["nfev_total"] == off["nfev"] and off["plan_time_total_s"] == off["plan_time_s"]
+    assert on["nfev_total"] >= on["nfev"] and on["plan_time_total_s"] >= on["plan_time_s"]
+    if on["attempts"] == 1:
+        assert on["nfev_total"] == on["nfev"]
 
 
 def _scripted_loop(monkeypatch, failed_per_attempt, change_kind):

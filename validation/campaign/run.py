@@ -146,8 +146,11 @@ def _flown(sc, params, task: dict):
     fl = o.report["flight"] or {}
     n = task.get("dispersions")  # the plan flown N more times under drawn conditions
     extra = campaign_fields(sc, o, n, task["seed"]) if n else {}
+    planned = {id(a.plan): a.plan for a in o.attempts}.values()  # a slower attempt reuses its plan
     return o.plan, dict(
         **extra,
+        plan_time_total_s=sum(q.plan_time_s for q in planned),
+        nfev_total=sum(q.nfev for q in planned),
         flyable=o.verdict == "flyable",
         flyable_first=o.attempts[0].entry["verdict"] == "flyable",
         attempts=len(o.attempts),
