@@ -307,10 +307,11 @@ def summary_table(summary: dict, scene_name: str, fly: bool) -> str:
                 f"({g['hl_ratio_low']:+.2f} … {g['hl_ratio_high']:+.2f} %)"
             )
         lines.append(paired)
-    lines.append(
-        f"paired Wilcoxon signed-rank tests on final fitness (same seeds, same initial populations; "
-        f"Holm-corrected over {summary.get('holm_family', 0)} tests):"
-    )
+    if summary["tests"]:  # none with a single algorithm
+        lines.append(
+            "paired Wilcoxon signed-rank tests on final fitness (same seeds, same initial "
+            f"populations; Holm-corrected over {summary.get('holm_family', 0)} tests):"
+        )
     for t in summary["tests"]:
         if "p_value" in t:
             md = t["median_difference"]
