@@ -73,6 +73,14 @@ def _noise(profile: SensorProfile) -> Noise:
     )
 
 
+def _euler(o) -> tuple[float, float, float]:
+    """Roll, pitch, yaw (rad) of the output state ``o`` (its rotation matrix from index 6, row by
+    row): the same ZYX angles as ``State``'s."""
+    r20 = o[12]
+    pitch = -math.asin(r20 if -1.0 < r20 < 1.0 else (1.0 if r20 > 0.0 else -1.0))
+    return math.atan2(o[13], o[14]), pitch, math.atan2(o[9], o[6])
+
+
 class Navigator:
     """Sensors and filter for one flight of ``vehicle`` with ``profile``'s sensors, seeded."""
 
@@ -146,14 +154,9 @@ class Navigator:
             self._advance(s, self.w_prev, self.force())
         self.w_prev = (s.p, s.q, s.r)
         o = self.out
-        r20 = o[12]
-        pitch = -math.asin(r20 if -1.0 < r20 < 1.0 else (1.0 if r20 > 0.0 else -1.0))
+        roll, pitch, yaw = _euler(o)
         p, q, r = self.rates
-        return State(
-            o[0], o[1], o[2], o[3], o[4], o[5],
-            math.atan2(o[13], o[14]), pitch, math.atan2(o[9], o[6]),
-            p, q, r,
-        )  # fmt: skip
+        return State(o[0], o[1], o[2], o[3], o[4], o[5], roll, pitch, yaw, p, q, r)
 
     def step_inner(self, s: State, est: State, attitude: bool) -> None:
         """:meth:`step` on a step between the controller's position updates: the estimate's body
@@ -164,10 +167,7 @@ class Navigator:
         self.w_prev = (s.p, s.q, s.r)
         est.p, est.q, est.r = self.rates
         if attitude:
-            o = self.out
-            r20 = o[12]
-            est.pitch = -math.asin(r20 if -1.0 < r20 < 1.0 else (1.0 if r20 > 0.0 else -1.0))
-            est.roll, est.yaw = math.atan2(o[13], o[14]), math.atan2(o[9], o[6])
+            est.roll, est.pitch, est.yaw = _euler(self.out)
 
     def _advance(self, s: State, w, f) -> None:
         """One physics step: the IMU's sample over it, the output carried on, a tick if due."""

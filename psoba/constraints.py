@@ -83,7 +83,7 @@ class Obstacles:
         self.building_prisms = scene.building_prisms
         self.no_fly_prisms = scene.no_fly_prisms
 
-    def _prism_depth(self, prisms, xyz: np.ndarray, out: np.ndarray) -> np.ndarray:
+    def prism_depth(self, prisms, xyz: np.ndarray, out: np.ndarray) -> np.ndarray:
         """``out`` raised to the margin less the signed distance to ``prisms`` (where it is
         positive), evaluated only for points within the margin of the prisms' boxes."""
         if not len(prisms):
@@ -101,10 +101,10 @@ class Obstacles:
         return out
 
     def building_depth(self, xyz: np.ndarray) -> np.ndarray:
-        return self._prism_depth(self.building_prisms, xyz, self.grown.building_depth(xyz))
+        return self.prism_depth(self.building_prisms, xyz, self.grown.building_depth(xyz))
 
     def no_fly_depth(self, xyz: np.ndarray) -> np.ndarray:
-        return self._prism_depth(self.no_fly_prisms, xyz, self.grown.no_fly_depth(xyz))
+        return self.prism_depth(self.no_fly_prisms, xyz, self.grown.no_fly_depth(xyz))
 
     def threat_depth(self, xyz: np.ndarray, distance=None) -> np.ndarray:
         return self.grown.threat_depth(xyz, distance)

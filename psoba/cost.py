@@ -285,7 +285,7 @@ class CostModel:
             if len(prisms) and grown is obs:
                 np.maximum(depth[k], prisms.depth(pts), out=depth[k])
             elif len(prisms):  # within the margin of the prisms
-                obs._prism_depth(prisms, pts, depth[k])
+                obs.prism_depth(prisms, pts, depth[k])
         radii = grown.threat_radii  # grown by the margin, if any
         geo.threats_depth(radii, dist, shape, out=depth[4], tmp=ws.get("thr_t", shape))
         out = {"depth": depth, "clearance": h, "threat_distance": dist}

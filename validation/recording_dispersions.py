@@ -132,12 +132,11 @@ def write_dispersions(rec, o) -> None:
         return
     import rerun as rr
 
-    from flightsim.frames import attitude_enu
     from flightsim.trajectory import cross_track
 
     from .recording import _colours
     from .recording_rate import POSE_FLOOR_S, near, thin
-    from .recording_series import TOLERANCE, send
+    from .recording_series import TOLERANCE, quaternions, send
 
     sc, block = o.scene, r.block
     flyable = {f["index"]: f["flyable"] for f in block["flights"]}
@@ -198,8 +197,7 @@ def write_dispersions(rec, o) -> None:
         when += [t[int(np.argmax(xt))]] if xt is not None else []
         full = near(t, when)
         d_min = sc.airspace.min_clearance_m
-        att = tr["att"]
-        quat = attitude_enu(att[:, 0], -att[:, 1], np.pi / 2 - att[:, 2]).as_quat()
+        quat = quaternions(tr["att"])
         tol = [TOLERANCE["position"]] * 3 + [TOLERANCE["quaternion"]] * 4
         idx = thin(t, np.column_stack([pos, quat]), tol, full)
         segs = np.stack([pos[idx][:-1], pos[idx][1:]], axis=1)

@@ -68,12 +68,18 @@ def full_rate(o, limit: dict[str, float], bounded: dict[str, np.ndarray]) -> np.
     return near(t, when) | broken
 
 
+def quaternions(att: np.ndarray) -> np.ndarray:
+    """The (K, 4) ENU attitude quaternions (x, y, z, w) of a log's roll/pitch/yaw (K, 3) (ENU/FLU),
+    through JSBSim's NED angles for the one composition we trust."""
+    from flightsim.frames import attitude_enu
+
+    return attitude_enu(att[:, 0], -att[:, 1], np.pi / 2 - att[:, 2]).as_quat()
+
+
 def write_series(rec, o, limit: dict[str, float]) -> dict[str, int]:
     """Log the flight's ``sim_time`` series of ``o`` into ``rec``, with ``limit`` the checks'
     limits by id; returns the rows logged per entity."""
     import rerun as rr
-
-    from flightsim.frames import attitude_enu
 
     log, sc = o.log, o.scene
     t = log.t
@@ -99,8 +105,7 @@ def write_series(rec, o, limit: dict[str, float]) -> dict[str, int]:
     full = full_rate(o, limit, {"clearance": clear, "tilt": tilt, "cross_track": xt})
     rows: dict[str, int] = {}
 
-    # roll/pitch/yaw (ENU/FLU) back to JSBSim's NED angles for the one composition we trust
-    quat = attitude_enu(log.att[:, 0], -log.att[:, 1], np.pi / 2 - log.att[:, 2]).as_quat()
+    quat = quaternions(log.att)
     pose = np.column_stack([log.pos, quat])
     tol = [TOLERANCE["position"]] * 3 + [TOLERANCE["quaternion"]] * 4
     idx = thin(t, pose, tol, full, POSE_FLOOR_S)
