@@ -380,6 +380,21 @@ class Controller:
         d.motor_saturated = saturated
         return (u0 + m0, u0 + m1, u0 + m2, u0 + m3)
 
+    def outer(self, s: State, ref: ReferencePoint) -> None:
+        """The position and velocity loops alone (their step, every ``pos_every``-th): what the
+        inner loops in JSBSim (``fcs_system``) need from Python."""
+        self._position_velocity(s, ref)
+
+    def fcs_system(self, motor_volts: float = 1.0, escs: list[str] | None = None) -> str | None:
+        """The inner loops (attitude, body rates, mixer) as a JSBSim ``<system>``
+        (``flightsim.fcs``): the same discrete controller inside ``FGFDMExec.run``; None for a
+        subclass with a ``step`` of its own (its loops are flown in Python)."""
+        from .fcs import fcs_system
+
+        if type(self).step is not Controller.step:
+            return None
+        return fcs_system(self, motor_volts, escs)
+
     def step(self, s: State, ref: ReferencePoint) -> tuple[float, float, float, float]:
         """One control step towards ``ref`` (position, velocity and acceleration feed-forward,
         yaw and yaw-rate feed-forward, ENU) from the state ``s``."""

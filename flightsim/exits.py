@@ -393,3 +393,32 @@ def timeout_s(duration_s: float, config: FlightConfig) -> float:
 def timed_out(timeout: float) -> Exit:
     """The time allowed ran out before any other exit."""
     return ExitStatus.TIMED_OUT, f"the goal was not reached within {timeout:.0f} s"
+
+
+def landed_where_meant(exit_, estimate, goal, tolerance_m: float):
+    """A landing away from the goal is a landing at it where the vehicle believed it was there
+    (the autopilot lands where its estimate says the goal is; the truth's distance from it is
+    the navigation's error, for the checks to judge)."""
+    status, _ = exit_
+    if status is not ExitStatus.LANDED:
+        return exit_
+    dist = math.dist((estimate.x, estimate.y, estimate.z), goal)
+    if dist > tolerance_m:
+        return exit_
+    return ExitStatus.COMPLETED, f"{exit_[1]}, where the navigation put the goal ({dist:.2f} m off)"
+
+
+def no_battery() -> tuple[float, float, float]:
+    return math.nan, math.nan, math.nan
+
+
+def battery_figures(battery) -> dict[str, float]:
+    if battery is None:
+        return {}
+    return {
+        "energy_used_wh": battery.energy_used_wh,
+        "battery_remaining_frac": max(battery.soc, 0.0),
+        "min_battery_voltage_v": battery.min_voltage_v,
+        "battery_temperature_c": battery.temperature_c,
+        "battery_takeoff_temperature_c": battery.takeoff_temperature_c,
+    }

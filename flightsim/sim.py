@@ -33,10 +33,13 @@ from .exits import (
     LossOfControl,
     TerrainContact,
     battery_empty,
+    battery_figures,
     diverged,
     goal_reached,
     hit_building,
     hit_prism,
+    landed_where_meant,
+    no_battery,
     timed_out,
     timeout_s,
     took_off,
@@ -68,12 +71,16 @@ class FlightConfig:
         settle_s: time allowed after the reference ends to settle at the goal before the
             flight counts as completed anyway if within tolerance.
         timeout_s: simulated time allowed; None: 1.5 × the reference's duration + 30 s.
+        fcs: run the cascade's inner loops inside JSBSim (``flightsim.fcs``) where the
+            controller and the vehicle can (the cascade, a ``Quadcopter`` without ESC delay, the
+            true state); False: every loop in Python.
     """
 
     log_hz: float = 50.0
     goal_tolerance_m: float = 2.0
     settle_s: float = 3.0
     timeout_s: float | None = None
+    fcs: bool = True
 
     def __post_init__(self) -> None:
         require_numbers(self, ["log_hz", "goal_tolerance_m"], positive=True, label="flight")
@@ -162,6 +169,13 @@ def fly(
     if holding:
         controller.hold_integrators = True
     lift_off_m = vehicle.gear_m + LIFT_OFF_M
+    use_fcs, system = getattr(vehicle, "use_fcs", None), None
+    if config.fcs and profile.ideal and use_fcs is not None and hasattr(controller, "fcs_system"):
+        if not vehicle.esc_delay_steps:
+            system = controller.fcs_system(vehicle.motor_volts, vehicle.esc_outputs)
+    if use_fcs is not None:  # the inner loops inside JSBSim, or the model alone
+        use_fcs(system)
+    in_fcs = system is not None
     if on_ground:
         vehicle.reset(x0, y0, h0 + vehicle.gear_m, yaw0, h0, 0.0, seed)
     else:
@@ -194,6 +208,10 @@ def fly(
     k = 0
     next_progress = 1.0
     state = vehicle.state()
+    fcs = vehicle.fcs if in_fcs else None
+    if fcs is not None:
+        fcs.start(controller, state, holding, vehicle.pack_ratio)
+    pos_every = getattr(controller, "pos_every", 1)
     shift = None  # with sensors: where the vehicle believes it starts, less the reference's start
     lifted = not on_ground
     lift_t = 0.0
@@ -204,16 +222,12 @@ def fly(
     battery = getattr(vehicle, "battery", None)
     weather = getattr(vehicle, "update_weather", None)
     weather_every = getattr(vehicle, "weather_every", 10)
-    battery_state = vehicle.battery_state if battery is not None else _no_battery
-    # Ticks: away from the terrain and the buildings the loop runs a tick of ``tick`` physics
-    # steps at once (the default controller's position rate): everything below runs on the
-    # tick's first step, the later steps of the tick only the controller's inner loops on the
-    # attitude (at the controller's ``att_every``) and body rates read fresh; near a contact every step is a tick.
+    battery_state = vehicle.battery_state if battery is not None else no_battery
+    # Ticks: away from the terrain and the buildings a tick of ``tick`` physics steps (the
+    # position rate) at once: everything runs on its first step, its later steps only the inner
+    # loops (in JSBSim with ``fcs``); near a contact every step is a tick.
     tick = _tick_steps(vehicle, controller, nav, log_every, check_every)
-    read_rates, read_attitude = (
-        getattr(vehicle, "read_rates", None),
-        getattr(vehicle, "read_attitude", None),
-    )
+    read_rates, read_attitude = (getattr(vehicle, n, None) for n in ("read_rates", "read_attitude"))
     att_every = getattr(controller, "att_every", 1)
     power = vehicle.motor_power_w if tick > 1 and battery is not None else None
     s_in = State(*([0.0] * 12)) if tick > 1 else None  # the truth on a tick's later steps
@@ -239,6 +253,8 @@ def fly(
             lifted, lift_t = True, t
             if holding:
                 holding = controller.hold_integrators = False
+                if fcs is not None:
+                    fcs.hold(False)
         # The controller acts on the state now (read after the last physics step), or on the
         # navigation filter's estimate of it from the sensors' samples of it.
         if nav is None:
@@ -249,10 +265,17 @@ def fly(
                 target, shift = _shifted(
                     point, shift, 1.0 if not lifted else 1.0 - (t - lift_t) / START_BLEND_S
                 )
-        u = controller.step(estimate, target)
-        vehicle.set_motors(u)
         d = controller.diagnostics
-        sat_steps += d.motor_saturated
+        if fcs is None:
+            u = controller.step(estimate, target)
+            vehicle.set_motors(u)
+            sat_steps += d.motor_saturated
+        else:  # the position loop here, the inner loops in JSBSim's run
+            if k % pos_every == 0:
+                controller.outer(estimate, target)
+                fcs.setpoints(controller, target.yaw_rate)
+            else:
+                fcs.set_ff(target.yaw_rate)
         tilt_steps += d.tilt_limited
         vehicle.set_terrain(h)
         n = (
@@ -275,7 +298,10 @@ def fly(
             vehicle.step()
         else:
             vehicle.step(draw=False)
-            power_w = power() if power is not None else 0.0
+            if fcs is None:
+                power_w = power() if power is not None else 0.0
+            else:  # the system sums the power after each step from here on
+                fcs.set_power(0.0)
         # ------------------------------------------------ exits: contacts every physics step, control at CHECK_HZ
         if not airborne:
             airborne = took_off(clear)
@@ -289,9 +315,12 @@ def fly(
             exit_ = lost_control(t, state, d, airborne) or falling(t, state, d, airborne)
             if exit_ is None and battery is not None and battery.empty:
                 exit_ = battery_empty(t, state)
+        if fcs is not None and (exit_ is not None or k % log_every == 0):
+            fcs.diagnostics(d)  # the inner loops' setpoints and commands, for the log
+            u = fcs.commands()
         if exit_ is not None:
             if nav is not None:
-                exit_ = _landed_where_meant(exit_, estimate, goal, config.goal_tolerance_m)
+                exit_ = landed_where_meant(exit_, estimate, goal, config.goal_tolerance_m)
                 log.write_nav(estimate, *nav.uncertainty(state))
             log.write(t, state, point, d, u, h, vehicle.wind_enu(), battery_state())
             break
@@ -310,7 +339,18 @@ def fly(
             progress(t, t_end_ref)
             next_progress += 1.0
         # ------------------------------------------------ the tick's later steps: inner loops only
-        for j in range(1, n):
+        if fcs is not None and n > 1:  # in JSBSim's run
+            i = int((k + 1) * dt / ref_dt)
+            fcs.set_ff((points[i] if i < n_ref else hold).yaw_rate)
+            for _ in range(1, n):
+                run()
+            tilt_steps += (n - 1) * d.tilt_limited
+            if power is not None:
+                power_w = fcs.get_power() + power()
+            n_py = 1
+        else:
+            n_py = n
+        for j in range(1, n_py):
             kj = k + j
             read_rates(s_in)
             tj = kj * dt
@@ -335,6 +375,9 @@ def fly(
             vehicle.draw(n, power_w / n)
         k += n
         state = vehicle.state()  # the state after this step, what the next command acts on
+    if fcs is not None:
+        sat_steps = round(fcs.get_sat_steps())
+        fcs.stop()
     k = min(k, n_steps - 1) if exit_ is None else k
     status, message = exit_ if exit_ is not None else timed_out(timeout)
     steps = k + 1
@@ -350,7 +393,7 @@ def fly(
         wall_time_s=time.perf_counter() - t_wall,
         rate_hz=rate_hz,
         reference=reference,
-        **_battery_figures(battery),
+        **battery_figures(battery),
         sensors=profile.name,
     )
 
@@ -378,35 +421,6 @@ def _shifted(point, shift, w: float):
         return point, None
     (x, y, z), (sx, sy, sz) = point.pos, shift
     return point._replace(pos=(x + w * sx, y + w * sy, z + w * sz)), shift
-
-
-def _landed_where_meant(exit_, estimate, goal, tolerance_m: float):
-    """A landing away from the goal is a landing at it where the vehicle believed it was there
-    (the autopilot lands where its estimate says the goal is; the truth's distance from it is
-    the navigation's error, for the checks to judge)."""
-    status, _ = exit_
-    if status is not ExitStatus.LANDED:
-        return exit_
-    dist = math.dist((estimate.x, estimate.y, estimate.z), goal)
-    if dist > tolerance_m:
-        return exit_
-    return ExitStatus.COMPLETED, f"{exit_[1]}, where the navigation put the goal ({dist:.2f} m off)"
-
-
-def _no_battery() -> tuple[float, float, float]:
-    return math.nan, math.nan, math.nan
-
-
-def _battery_figures(battery) -> dict[str, float]:
-    if battery is None:
-        return {}
-    return {
-        "energy_used_wh": battery.energy_used_wh,
-        "battery_remaining_frac": max(battery.soc, 0.0),
-        "min_battery_voltage_v": battery.min_voltage_v,
-        "battery_temperature_c": battery.temperature_c,
-        "battery_takeoff_temperature_c": battery.takeoff_temperature_c,
-    }
 
 
 def fly_scene(

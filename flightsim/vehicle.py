@@ -30,6 +30,7 @@ contact point on the ground), read by :meth:`Quadcopter.on_ground`.
 from __future__ import annotations
 
 import math
+import os
 from collections import deque
 from dataclasses import dataclass
 
@@ -39,6 +40,7 @@ from psoba.errors import InputError, require_int, require_numbers
 
 from .aircraft import f450_footprint, model_footprint, motor_volts
 from .battery import Battery
+from .fcs import FcsLink, esc_outputs, model_with_fcs
 from .frames import (
     FT,
     TangentPlane,
@@ -58,12 +60,21 @@ WEATHER_EVERY = 10  # steps between updates of the mean wind's profile and the t
 MAX_RATE_HZ = 5000.0  # above this a finer step only costs time
 
 
-def new_fdm(spec: VehicleSpec) -> jsbsim.FGFDMExec:
-    """A fresh JSBSim of the vehicle's model (RuntimeError if it does not load)."""
-    fdm = jsbsim.FGFDMExec(spec.jsbsim_root, None)
+def new_fdm(spec: VehicleSpec, system: str | None = None) -> jsbsim.FGFDMExec:
+    """A fresh JSBSim of the vehicle's model (RuntimeError if it does not load); ``system``: a
+    ``<system>`` added to it (``flightsim.fcs``)."""
+    root = spec.jsbsim_root
+    fdm = jsbsim.FGFDMExec(root, None)
     fdm.set_debug_level(0)
-    if not fdm.load_model(spec.model):
-        raise RuntimeError(f"JSBSim could not load the {spec.model} model from {spec.jsbsim_root}")
+    if system is None:
+        ok = fdm.load_model(spec.model)
+    else:
+        path, model = model_with_fcs(root, spec.model, system)
+        ok = fdm.load_model_with_paths(
+            model, path, os.path.join(root, "engine"), os.path.join(root, "systems")
+        )
+    if not ok:
+        raise RuntimeError(f"JSBSim could not load the {spec.model} model from {root}")
     return fdm
 
 
@@ -136,6 +147,7 @@ class Quadcopter:
         self.gear_m = self.spec.gear_m
         self.footprint = model_footprint(self.spec.jsbsim_root, self.spec.model)
         self.motor_volts = motor_volts(self.spec.jsbsim_root, self.spec.model)
+        self.esc_outputs = esc_outputs(self.spec.jsbsim_root, self.spec.model)
         self.log = _logger(verbose)
         self.plane = plane
         self.dt = 1.0 / self.rate_hz
@@ -145,16 +157,24 @@ class Quadcopter:
         self._raw = (0.0, 0.0, 0.0, 0.0)
         self._seed, self._dryden, self._w20 = 0, None, 0.0
         self._wind_ref = (0.0, 0.0, 0.0)
+        self._system = self._loaded = None  # the flight control system added (flightsim.fcs)
         self._load()
+
+    def use_fcs(self, system: str | None) -> None:
+        """Fly the next flights with ``system`` (``flightsim.fcs.fcs_system``) added to the model,
+        None: the model alone; loaded at the next :meth:`reset`. ``fcs``: its properties."""
+        self._system = system
 
     def _load(self) -> None:
         """A fresh model (JSBSim keeps state a reset does not clear: propellers, turbulence)."""
         try:
-            fdm = new_fdm(self.spec)
+            fdm = new_fdm(self.spec, self._system)
         except RuntimeError as exc:
             raise RuntimeError(f"{exc}; reinstall jsbsim or psoba-flight") from None
         fdm.set_dt(self.dt)
         self.fdm = fdm
+        self._loaded = self._system
+        self.fcs = FcsLink(fdm) if self._system is not None else None
         pm = fdm.get_property_manager()
 
         def node(name):
@@ -203,7 +223,7 @@ class Quadcopter:
         that a start in hover is a hover, not a drop while the propellers spin up. A vehicle reset
         after it has flown is loaded afresh first, so that every reset starts the same flight.
         """
-        if not self._fresh:
+        if not self._fresh or self._loaded != self._system:
             self._load()
         self._fresh = False
         self._ratio = 1.0
@@ -367,7 +387,15 @@ class Quadcopter:
         r = v / self.motor_volts
         if r < 1.0 or self._ratio < 1.0:
             self._ratio = r if r < 1.0 else 1.0
-            self._apply(self._raw)  # the held commands at the new voltage
+            if self.fcs is not None and self.fcs.engaged:
+                self.fcs.set_ratio(self._ratio)  # the system's commands at the new voltage
+            else:
+                self._apply(self._raw)  # the held commands at the new voltage
+
+    @property
+    def pack_ratio(self) -> float:
+        """The pack's voltage over the motors' (at most 1): the scale of the commands now."""
+        return self._ratio
 
     def read_rates(self, s: State) -> None:
         """Write the body rates now into ``s`` (the rest of it is left as it was): what the

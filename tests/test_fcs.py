@@ -1,0 +1,106 @@
+"""The cascade's inner loops inside JSBSim (flightsim.fcs) fly as the Python loops do.
+
+The same discrete controller: the same flights, step responses and diagnostics, within
+TOL_M / TOL_RAD / TOL_ESC (both are double arithmetic in the same order; the tolerances leave
+room for a libm whose sin, cos or atan2 differ in the last bit between C++ and Python).
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from flightsim.controller import Controller
+from flightsim.fcs import MIX, MOTORS, esc_outputs, fcs_system, model_with_fcs
+from flightsim.parts import default_controller, make_vehicle
+from flightsim.sim import FlightConfig, fly
+from flightsim.trajectory import timed_reference
+from flightsim.vehicles import VEHICLES, Loadout
+from psoba.scene import Gust, Wind, load_scene
+
+TOL_M, TOL_RAD, TOL_ESC = 1e-6, 1e-7, 1e-7
+
+FLAT = """
+name = "flat"
+[terrain]
+extent = [400.0, 400.0]
+cell = 10.0
+base = 200.0
+[mission]
+start = [20.0, 20.0, 0.0]
+goal = [380.0, 380.0, 20.0]
+"""
+
+
+def _both(scene, ref, wind, vehicle_name, seed=1):
+    logs = []
+    for fcs in (False, True):
+        vehicle = make_vehicle(scene, load=Loadout(VEHICLES[vehicle_name]))
+        logs.append(fly(vehicle, default_controller(vehicle), ref, scene, wind, seed=seed,
+                        config=FlightConfig(fcs=fcs)))  # fmt: skip
+    return logs
+
+
+def _same(a, b):
+    assert a.status is b.status and a.steps == b.steps
+    for key, tol in (("pos", TOL_M), ("vel", TOL_M), ("att", TOL_RAD), ("rates", TOL_RAD),
+                     ("att_sp", TOL_RAD), ("rate_sp", TOL_RAD), ("esc", TOL_ESC)):  # fmt: skip
+        assert np.abs(getattr(a, key) - getattr(b, key)).max() <= tol, key
+    assert np.array_equal(a.motor_saturated, b.motor_saturated)
+    assert np.array_equal(a.tilt_limited, b.tilt_limited)
+    assert a.motor_saturation_frac == b.motor_saturation_frac
+    assert a.tilt_limit_frac == b.tilt_limit_frac
+    assert a.energy_used_wh == pytest.approx(b.energy_used_wh, rel=1e-9)
+
+
+@pytest.mark.parametrize("vehicle_name", ["f450", "m300class"])
+def test_a_ground_start_and_a_step_fly_the_same_in_jsbsim_as_in_python(write_scene, vehicle_name):
+    """Take-off from the gear (integrators held until lift-off), a climb and a hard sideways
+    step that saturates the motors and the tilt, a gust and turbulence."""
+    scene = load_scene(write_scene(FLAT))
+    g = 200.0
+    ref = timed_reference(np.array([[20, 20, g], [20, 20, g + 6], [60, 24, g + 8]], float))
+    wind = Wind(steady_mps=(3.0, -1.0, 0.0), turbulence=3, turbulence_wind_mps=8.0,
+                gusts=(Gust(4.0, 1.0, 1.0, 6.0, (0.0, 1.0, 0.0)),))  # fmt: skip
+    a, b = _both(scene, ref, wind, vehicle_name)
+    _same(a, b)
+
+
+@pytest.mark.parametrize("vehicle_name", ["f450", "m300class"])
+def test_a_step_that_saturates_counts_the_same_saturated_steps(write_scene, vehicle_name):
+    """A hover and then a 20 m sideways step of the reference with a 120° turn: the tilt and
+    rate limits, the yaw authority and the mixer saturate (attitude first), the integrators
+    hold; both loops count the same steps."""
+    scene = load_scene(write_scene(FLAT))
+    ref = timed_reference(np.array([[100, 100, 240], [101, 100, 240]], float))
+    jump = ref.pos.copy()
+    later = ref.t >= 0.3
+    jump[later, 1] += 20.0
+    yaw = np.where(later, ref.yaw + 2.1, ref.yaw)
+    ref = dataclasses.replace(ref, pos=jump, yaw=yaw)
+    a, b = _both(scene, ref, Wind(), vehicle_name, seed=3)
+    assert a.motor_saturation_frac > 0.0 and a.tilt_limit_frac > 0.0
+    _same(a, b)
+
+
+def test_the_system_is_the_controller_and_loads_with_the_model():
+    spec = VEHICLES["f450"]
+    c = Controller(spec.plant, spec.gains, spec.limits, dt=0.002)
+    xml = fcs_system(c, 14.8, esc_outputs(spec.jsbsim_root, spec.model))
+    assert xml.count("<summer") == 6  # the four motors, the step counter, the saturated steps
+    for name, signs in zip(MOTORS, MIX, strict=True):
+        assert f'name="fcs/psoba/m-{name}-sum"' in xml and len(signs) == 3
+    assert repr(spec.gains.rate_p) in xml and repr(spec.limits.rate_i_max) in xml
+    path, model = model_with_fcs(spec.jsbsim_root, spec.model, xml)
+    assert model_with_fcs(spec.jsbsim_root, spec.model, xml) == (path, model)  # cached
+    assert esc_outputs(spec.jsbsim_root, spec.model) == [
+        "fcs/front-right", "fcs/aft-left", "fcs/front-left", "fcs/aft-right"
+    ]  # fmt: skip
+
+
+def test_a_subclass_with_its_own_step_flies_in_python():
+    class Own(Controller):
+        def step(self, s, ref):
+            return super().step(s, ref)
+
+    assert Own().fcs_system() is None and Controller().fcs_system() is not None
