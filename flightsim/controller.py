@@ -209,23 +209,29 @@ class Controller:
         lim = self.limits  # the limits the inner loops read every step
         self._rate_i_max, self._yaw_authority = lim.rate_i_max, lim.yaw_authority
         self._idle = lim.idle_throttle
+        self._pos_dt = self.dt * self.pos_every  # the position loop's constants
+        self._max_thrust = self.plant.max_thrust_n * 0.9
+        self._a_tot_max_sq = (self._max_thrust / self.plant.mass_kg) ** 2
+        self._tan_tilt = math.tan(lim.tilt_max_rad)
 
     # ------------------------------------------------------------------ loops
     def _position_velocity(self, s, ref) -> None:
+        # on locals and constants kept by ``reset``: this runs at 100 Hz
         g, lim, m = self.gains, self.limits, self.plant.mass_kg
-        dt = self.dt * self.pos_every
+        dt = self._pos_dt
         (px, py, pz), (vx, vy, vz), (ax, ay, az), yaw_ref, _ = ref
+        svx, svy, svz = s.vx, s.vy, s.vz
         # position P + velocity feed-forward
         vsx = vx + g.pos_p * (px - s.x)
         vsy = vy + g.pos_p * (py - s.y)
         vsz = vz + g.pos_z_p * (pz - s.z)
         h = math.hypot(vsx, vsy)
-        if h > lim.speed_max_mps:
-            vsx, vsy = vsx * lim.speed_max_mps / h, vsy * lim.speed_max_mps / h
+        vmax = lim.speed_max_mps
+        if h > vmax:
+            vsx, vsy = vsx * vmax / h, vsy * vmax / h
         vsz = min(max(vsz, -lim.descent_max_mps), lim.climb_max_mps)
-        ex, ey, ez = vsx - s.vx, vsy - s.vy, vsz - s.vz
+        ex, ey, ez = vsx - svx, vsy - svy, vsz - svz
         # measured acceleration (for the D term on measurement), low-passed
-        svx, svy, svz = s.vx, s.vy, s.vz
         pv = self.prev_v
         qx, qy, qz = pv if pv is not None else (svx, svy, svz)
         self.prev_v = (svx, svy, svz)
@@ -236,29 +242,31 @@ class Controller:
         fz += alpha * ((svz - qz) / dt - fz)
         self.acc_f = [fx, fy, fz]
         iv = self.iv
+        iv0, iv1, iv2 = iv
         # velocity PID + acceleration feed-forward
-        asx = ax + g.vel_p * ex + iv[0] - g.vel_d * fx
-        asy = ay + g.vel_p * ey + iv[1] - g.vel_d * fy
-        asz = az + g.vel_z_p * ez + iv[2] - g.vel_z_d * fz
+        asx = ax + g.vel_p * ex + iv0 - g.vel_d * fx
+        asy = ay + g.vel_p * ey + iv1 - g.vel_d * fy
+        asz = az + g.vel_z_p * ez + iv2 - g.vel_z_d * fz
         # vertical priority: the vertical demand first, within its limits, the integrator's
         # upward share on top of them: it makes up thrust the static thrust curve promises
         # and the rotors do not give (air flowing through tilted rotors in a strong wind)
-        up_max = lim.accel_up_max_mps2 + max(iv[2], 0.0)
+        up_max = lim.accel_up_max_mps2 + (iv2 if iv2 > 0.0 else 0.0)
         asz_c = min(max(asz, -lim.accel_down_max_mps2), up_max)
         up = G + asz_c
-        max_thrust = self.plant.max_thrust_n * 0.9  # keep a margin for attitude control
-        a_tot_max = max_thrust / m
+        max_thrust = self._max_thrust  # a margin kept for attitude control
         # tilt limit, then what thrust is left
-        ah_max = min(up * math.tan(lim.tilt_max_rad), math.sqrt(max(a_tot_max**2 - up * up, 0.0)))
+        rest = self._a_tot_max_sq - up * up
+        ah_max = min(up * self._tan_tilt, math.sqrt(rest if rest > 0.0 else 0.0))
         ah = math.hypot(asx, asy)
         tilt_limited = ah > ah_max
         if tilt_limited:
             asx, asy = asx * ah_max / ah, asy * ah_max / ah
         # anti-windup: integrate only where the output is not saturated in the error's direction
         held = self.hold_integrators
+        vim = lim.vel_i_max_mps2
         if not (tilt_limited or held):
-            iv[0] = min(max(iv[0] + g.vel_i * ex * dt, -lim.vel_i_max_mps2), lim.vel_i_max_mps2)
-            iv[1] = min(max(iv[1] + g.vel_i * ey * dt, -lim.vel_i_max_mps2), lim.vel_i_max_mps2)
+            iv[0] = min(max(iv0 + g.vel_i * ex * dt, -vim), vim)
+            iv[1] = min(max(iv1 + g.vel_i * ey * dt, -vim), vim)
         # thrust vector → desired attitude (ZYX, FLU) with the reference yaw
         fx, fy, fz = asx, asy, up
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
@@ -270,25 +278,26 @@ class Controller:
         pitch_sp = math.atan2(hx, bz)
         self.att_sp = (roll_sp, pitch_sp, yaw_ref)
         # collective: the thrust vector's projection on the current body z axis
-        cr, sr = math.cos(s.roll), math.sin(s.roll)
-        cp, sp_ = math.cos(s.pitch), math.sin(s.pitch)
-        cyy, syy = math.cos(s.yaw), math.sin(s.yaw)
+        roll, pitch, yaw = s.roll, s.pitch, s.yaw
+        cr, sr = math.cos(roll), math.sin(roll)
+        cp, sp_ = math.cos(pitch), math.sin(pitch)
+        cyy, syy = math.cos(yaw), math.sin(yaw)
         b3x = cyy * cr * sp_ + syy * sr
         b3y = syy * cr * sp_ - cyy * sr
         b3z = cr * cp
         thrust = m * max(fx * b3x + fy * b3y + fz * b3z, 0.1 * G)
-        self.thrust_n = min(thrust, max_thrust)
+        self.thrust_n = thrust_n = thrust if thrust < max_thrust else max_thrust
         # vertical anti-windup: held where the demand is limited in the error's direction, but
         # upward only at the thrust limit
         free = asz_c == asz or (asz > asz_c) != (ez > 0) or (ez > 0 and thrust < max_thrust)
         if not held and free:
-            iv[2] = min(max(iv[2] + g.vel_z_i * ez * dt, -lim.vel_i_max_mps2), lim.vel_i_max_mps2)
-        self.u0 = self.plant.throttle(self.thrust_n / 4.0)
+            iv[2] = min(max(iv2 + g.vel_z_i * ez * dt, -vim), vim)
+        self.u0 = self.plant.throttle(thrust_n / 4.0)
         d = self.diagnostics
         d.tilt_limited = tilt_limited
         d.thrust_limited = thrust > max_thrust or asz_c != asz
-        d.roll_sp, d.pitch_sp, d.yaw_sp = self.att_sp
-        d.thrust_sp_n = self.thrust_n
+        d.roll_sp, d.pitch_sp, d.yaw_sp = roll_sp, pitch_sp, yaw_ref
+        d.thrust_sp_n = thrust_n
 
     def _attitude(self, s, yaw_rate_ff: float) -> None:
         # comparisons instead of min/max calls, an error wrapped only when it is out of

@@ -212,14 +212,23 @@ def fcs_system(controller, motor_volts: float = 1.0, escs: list[str] | None = No
                                     f"<output>fcs/cmd{name}_ext_nd</output>")  # fmt: skip
     # the state after this step, for the next step's loops (FRD → FLU, NED → ENU); the
     # attitude only before the attitude loop's steps
-    save = [_copy(P + f"cur-{a}", f"prev-{a}") for a in "pqr"]
+    save = [_copy(P + f"cur-{a}", f"prev-{a}") for a, _, _, kd in axes if kd]
     save += [
         _copy("velocities/p-rad_sec", "cur-p"),
         _copy("velocities/q-rad_sec", "cur-q", -1.0),
         _copy("velocities/r-rad_sec", "cur-r", -1.0),
-        f'<summer name="{P}step"><input>{P}k</input><bias>1.0</bias><output>{P}k</output></summer>',
-        _fn("att-due", _op("eq", _op("mod", _p("k"), _v(n_att)), _v(0.0))),
     ]
+    if n_att == 2:  # every other step: a toggle
+        save.append(
+            f'<summer name="{P}toggle"><input>-{P}att-due</input><bias>1.0</bias>'
+            f"<output>{P}att-due</output></summer>"
+        )
+    elif n_att > 2:  # the step counter, the next step's due flag
+        save.append(
+            f'<summer name="{P}step"><input>{P}k</input><bias>1.0</bias><output>{P}k</output>'
+            "</summer>"
+        )
+        save.append(_fn("att-due", _op("eq", _op("mod", _p("k"), _v(n_att)), _v(0.0))))
     yaw = _op("difference", _v(1.5707963267948966), _p("attitude/psi-rad"))
     save_att = [
         _copy("attitude/phi-rad", "cur-roll"),
