@@ -394,15 +394,18 @@ class Controller:
         inner loops in JSBSim (``fcs_system``) need from Python."""
         self._position_velocity(s, ref)
 
-    def fcs_system(self, motor_volts: float = 1.0, escs: list[str] | None = None) -> str | None:
+    def fcs_system(
+        self, motor_volts: float = 1.0, escs: list[str] | None = None, gyro_sigma=None
+    ) -> str | None:
         """The inner loops (attitude, body rates, mixer) as a JSBSim ``<system>``
         (``flightsim.fcs``): the same discrete controller inside ``FGFDMExec.run``; None for a
-        subclass with a ``step`` of its own (its loops are flown in Python)."""
+        subclass with a ``step`` of its own (its loops are flown in Python); ``gyro_sigma``: on
+        an IMU (``flightsim.fcs.fcs_system``)."""
         from .fcs import fcs_system
 
         if type(self).step is not Controller.step:
             return None
-        return fcs_system(self, motor_volts, escs)
+        return fcs_system(self, motor_volts, escs, gyro_sigma)
 
     def step(self, s: State, ref: ReferencePoint) -> tuple[float, float, float, float]:
         """One control step towards ``ref`` (position, velocity and acceleration feed-forward,

@@ -47,13 +47,17 @@ P = "fcs/psoba/"
 MOTORS = ("FR", "AL", "FL", "AR")
 # the mixer (controller.py): each motor's signs of the roll, pitch and yaw torques
 MIX = ((-1, -1, -1), (1, 1, -1), (1, -1, 1), (-1, 1, 1))
-INPUTS = ("engage", "hold", "ratio", "roll-sp", "pitch-sp", "yaw-sp", "yaw-rate-ff", "u0")
+INPUTS = (
+    "engage", "hold", "ratio", "roll-sp", "pitch-sp", "yaw-sp", "yaw-rate-ff", "u0",
+    "err-roll", "err-pitch", "err-yaw", "gbe-p", "gbe-q", "gbe-r",
+)  # fmt: skip
 STATES = (
     "k", "att-due", "sat", "sat-steps", "power-sum",
     "cur-p", "cur-q", "cur-r", "prev-p", "prev-q", "prev-r", "cur-roll", "cur-pitch", "cur-yaw",
     "ir-p", "ir-q", "ir-r", "p-sp", "q-sp", "r-sp", "t-p", "t-q", "t-r",
     "m-FR", "m-AL", "m-FL", "m-AR", "top", "bottom", "scale", "u0-mix", "e-roll", "e-pitch",
-    "dpsi",
+    "dpsi", "w-p", "w-q", "w-r", "in-p", "in-q", "in-r", "in-prev-p", "in-prev-q", "in-prev-r",
+    "da-x", "da-y", "da-z", "dv-x", "dv-y", "dv-z",
 )  # fmt: skip
 
 
@@ -110,11 +114,19 @@ def esc_outputs(root: str, model: str) -> list[str]:
     return [names[i] for i in range(4)]
 
 
-def fcs_system(controller, motor_volts: float = 1.0, escs: list[str] | None = None) -> str:
+def fcs_system(
+    controller,
+    motor_volts: float = 1.0,
+    escs: list[str] | None = None,
+    gyro_sigma: float | None = None,
+) -> str:
     """The ``<system>`` of ``controller``'s inner loops (a ``flightsim.controller.Controller``)
     for a vehicle whose motors were modelled at ``motor_volts`` (the power's scale) and whose
-    ESCs' outputs are ``escs`` (:func:`esc_outputs`)."""
+    ESCs' outputs are ``escs`` (:func:`esc_outputs`); ``gyro_sigma``: the loops fly on an IMU
+    whose gyro has this white noise per step (rad/s), and the estimate's errors (below)."""
     escs = escs or [f"fcs/throttle-pos-norm[{i}]" for i in range(4)]
+    imu = gyro_sigma is not None
+    rin, rprev = ("in", "in-prev") if imu else ("cur", "prev")
     g, lim, dt = controller.gains, controller.limits, controller.dt
     n_att = controller.att_every
     props = "".join(
@@ -130,12 +142,31 @@ def fcs_system(controller, motor_volts: float = 1.0, escs: list[str] | None = No
     power = _op("sum", _op("sum", watts[0], watts[1]), _op("sum", watts[2], watts[3]))
     power = _op("product", power, _v(motor_volts))
     power_ch = _fn("power-sum", _op("sum", _p("power-sum"), power))
+    # the IMU: the rate loop's input, the gyro's last sample less the bias estimate (the bias's
+    # error from Python), and the specific force over the last step (JSBSim's forces, computed
+    # after the flight control) summed for the filter; the gyro's samples below, in ``save``
+    sense = []
+    if imu:
+        for a in "pqr":
+            sense.append(
+                f'<summer name="{P}in-{a}-sum"><input>{P}w-{a}</input><input>{P}gbe-{a}</input>'
+                f"<output>{P}in-{a}</output></summer>"
+            )
+        per_mass = _op("quotient", _v(0.3048), _p("inertia/mass-slugs"))
+        for x, sign in (("x", 1.0), ("y", -1.0), ("z", -1.0)):
+            f = _op("product", _v(sign), _p(f"forces/fb{x}-total-lbs"), per_mass)
+            sense.append(_fn(f"dv-{x}", _op("sum", _p(f"dv-{x}"), _op("product", f, _v(dt)))))
     # attitude P: Euler-rate setpoints from the wrapped errors, the ZYX kinematics to body rates
-    e = {a: _op("difference", _p(f"{a}-sp"), _p(f"cur-{a}")) for a in ("roll", "pitch", "yaw")}
+    # (with an IMU on the estimate: the truth and the estimate's error, held over a filter tick)
+    att_in = {
+        a: _op("sum", _p(f"cur-{a}"), _p(f"err-{a}")) if imu else _p(f"cur-{a}")
+        for a in ("roll", "pitch", "yaw")
+    }
+    e = {a: _op("difference", _p(f"{a}-sp"), att_in[a]) for a in ("roll", "pitch", "yaw")}
     ym, rm = lim.yaw_rate_max_rad_s, lim.rate_max_rad_s
     dpsi = _op("sum", _op("product", _v(g.att_yaw_p), _wrap(e["yaw"])), _p("yaw-rate-ff"))
-    sphi, cphi = _op("sin", _p("cur-roll")), _op("cos", _p("cur-roll"))
-    sth, cth = _op("sin", _p("cur-pitch")), _op("cos", _p("cur-pitch"))
+    sphi, cphi = _op("sin", att_in["roll"]), _op("cos", att_in["roll"])
+    sth, cth = _op("sin", att_in["pitch"]), _op("cos", att_in["pitch"])
     att = [
         _fn("e-roll", _wrap(e["roll"])),
         _fn("e-pitch", _wrap(e["pitch"])),
@@ -165,17 +196,17 @@ def fcs_system(controller, motor_volts: float = 1.0, escs: list[str] | None = No
     axes = (("p", g.rate_p, g.rate_i, g.rate_d), ("q", g.rate_p, g.rate_i, g.rate_d),
             ("r", g.rate_yaw_p, g.rate_yaw_i, g.rate_yaw_d))  # fmt: skip
     for a, kp, _, kd in axes:
-        err = _op("difference", _p(f"{a}-sp"), _p(f"cur-{a}"))
+        err = _op("difference", _p(f"{a}-sp"), _p(f"{rin}-{a}"))
         t = _op("sum", _op("product", _v(kp), err), _p(f"ir-{a}"))
         if kd:
-            d = _op("difference", _p(f"cur-{a}"), _p(f"prev-{a}"))
+            d = _op("difference", _p(f"{rin}-{a}"), _p(f"{rprev}-{a}"))
             t = _op("difference", t, _op("quotient", _op("product", _v(kd), d), _v(dt)))
         ya = lim.yaw_authority
         rate.append(_fn(f"t-{a}", t, (-ya, ya) if a == "r" else None))
     held = _op("or", _p("sat"), _p("hold"))
     m = lim.rate_i_max
     for a, _, ki, _ in axes:
-        err = _op("difference", _p(f"{a}-sp"), _p(f"cur-{a}"))
+        err = _op("difference", _p(f"{a}-sp"), _p(f"{rin}-{a}"))
         step = _op("sum", _p(f"ir-{a}"), _op("product", _v(ki), err, _v(dt)))
         rate.append(_fn(f"ir-{a}", _op("ifthen", held, _p(f"ir-{a}"), step), (-m, m)))
     # the mixer: saturation keeps the attitude first (a summer adds from 0.0 in order, as
@@ -212,7 +243,9 @@ def fcs_system(controller, motor_volts: float = 1.0, escs: list[str] | None = No
                                     f"<output>fcs/cmd{name}_ext_nd</output>")  # fmt: skip
     # the state after this step, for the next step's loops (FRD → FLU, NED → ENU); the
     # attitude only before the attitude loop's steps
-    save = [_copy(P + f"cur-{a}", f"prev-{a}") for a, _, _, kd in axes if kd]
+    save = [_copy(P + f"{rin}-{a}", f"{rprev}-{a}") for a, _, _, kd in axes if kd]
+    if imu:  # the rates at the start of the step just run, the gyro's sample of them
+        save += [_copy(P + f"cur-{a}", f"prev-{a}") for a in "pqr"]
     save += [
         _copy("velocities/p-rad_sec", "cur-p"),
         _copy("velocities/q-rad_sec", "cur-q", -1.0),
@@ -229,6 +262,12 @@ def fcs_system(controller, motor_volts: float = 1.0, escs: list[str] | None = No
             "</summer>"
         )
         save.append(_fn("att-due", _op("eq", _op("mod", _p("k"), _v(n_att)), _v(0.0))))
+    if imu:  # the gyro's sample of the step just run: the rates at its start, white noise
+        for a, x in zip("pqr", "xyz", strict=True):
+            w = _op("sum", _p(f"prev-{a}"), f'<random stddev="{gyro_sigma!r}"/>')
+            save.append(_fn(f"w-{a}", w))
+            da = _op("sum", _p(f"da-{x}"), _op("product", _p(f"w-{a}"), _v(dt)))
+            save.append(_fn(f"da-{x}", da))
     yaw = _op("difference", _v(1.5707963267948966), _p("attitude/psi-rad"))
     save_att = [
         _copy("attitude/phi-rad", "cur-roll"),
@@ -238,7 +277,7 @@ def fcs_system(controller, motor_volts: float = 1.0, escs: list[str] | None = No
     on = f'execute="{P}engage"'
     return (
         f'<system name="psoba cascade inner loops">{props}'
-        f'<channel name="psoba power" {on}>{power_ch}</channel>'
+        f'<channel name="psoba power" {on}>{power_ch}{"".join(sense)}</channel>'
         f'<channel name="psoba attitude" execute="{P}att-due">{"".join(att)}</channel>'
         f'<channel name="psoba rates and mixer" {on}>{"".join(rate)}</channel>'
         f'<channel name="psoba save" {on}>{"".join(save)}</channel>'
@@ -280,6 +319,7 @@ class FcsLink:
     engaged = False
 
     def __init__(self, fdm) -> None:
+        self.fdm = fdm
         pm = fdm.get_property_manager()
         self.nodes = {n: pm.get_node(P + n, False) for n in INPUTS + STATES}
         nd = self.nodes
@@ -296,6 +336,37 @@ class FcsLink:
         self.get_sat_steps = nd["sat-steps"].get_double_value
         self.get_power = nd["power-sum"].get_double_value
         self.set_power = nd["power-sum"].set_double_value
+        self._deltas = [nd[f"d{q}-{x}"] for q in "av" for x in "xyz"]
+        self._errors = [
+            nd[n].set_double_value
+            for n in ("err-roll", "err-pitch", "err-yaw", "gbe-p", "gbe-q", "gbe-r")
+        ]
+
+    def seed_noise(self, seed: int) -> None:
+        """Seed JSBSim's generator, the gyro's white noise (``simulation/randomseed``)."""
+        self.fdm["simulation/randomseed"] = int(seed) % (2**31 - 1)
+
+    def imu_deltas(self, dv_next) -> list[float]:
+        """The delta angle (FLU, rad: the gyro's samples up to the last step's, white noise in,
+        no bias) and delta velocity (m/s: the specific force's up to the step before) summed
+        since the last call; the sums start again, the delta velocity from ``-dv_next``, the
+        last step's, which the caller adds itself and the system adds at the next step."""
+        out = []
+        for i, node in enumerate(self._deltas):
+            out.append(node.get_double_value())
+            node.set_double_value(0.0 if i < 3 else -dv_next[i - 3])
+        return out
+
+    def set_errors(self, roll, pitch, yaw, gp, gq, gr) -> None:
+        """The estimate's attitude less the truth (Euler angles, rad) and the gyro bias less its
+        estimate (FLU, rad/s): what the inner loops fly on until the next filter tick."""
+        a, b, c, d, e, f = self._errors
+        a(roll)
+        b(pitch)
+        c(yaw)
+        d(gp)
+        e(gq)
+        f(gr)
 
     def start(self, controller, s, hold: bool, ratio: float) -> None:
         """Engage the loops at a flight's start, their state the controller's after ``reset``
@@ -308,6 +379,11 @@ class FcsLink:
             set_[f"prev-{a}"](getattr(s, a))
         for a in ("roll", "pitch", "yaw"):
             set_[f"cur-{a}"](getattr(s, a))
+        for a in "pqr":  # the rate loop's input before the first sample: the truth
+            set_[f"w-{a}"](getattr(s, a))
+            set_[f"in-prev-{a}"](getattr(s, a))
+        for n in ("err-roll", "err-pitch", "err-yaw", "gbe-p", "gbe-q", "gbe-r"):
+            set_[n](0.0)
         set_["att-due"](1.0)
         set_["hold"](1.0 if hold else 0.0)
         set_["ratio"](ratio)

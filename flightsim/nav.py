@@ -117,6 +117,8 @@ class Navigator:
         self.noise = _noise(profile)
         plane = getattr(vehicle, "plane", None)
         self.lat = plane.lat0 if plane is not None else 45.0
+        self.fcs = None  # the inner loops in JSBSim (attach)
+        self.noise_seed = int(np.random.SeedSequence([int(seed), 0x5E7505, 1]).generate_state(1)[0])
 
     # ------------------------------------------------------------------ start
     def start(self, s: State, home_z: float | None = None) -> None:
@@ -144,12 +146,65 @@ class Navigator:
         self.fresh = True
         self.w_prev = (0.0, 0.0, 0.0)
 
+    def attach(self, fcs, s: State) -> None:
+        """Fly with the inner loops in JSBSim (``flightsim.fcs.FcsLink``, engaged): the gyro's
+        samples (its white noise drawn there, seeded from the sensor seed) and the specific
+        force summed there, the rest of the IMU's errors here per filter tick, and ``step``
+        called on filter ticks only (every ``every`` steps) from the state ``s`` at the start."""
+        self.fcs = fcs
+        fcs.seed_noise(self.noise_seed)
+        dt = self.dt
+        fcs.imu_deltas([x * dt for x in self.force()])  # from the first step on
+        self._pending = self.imu.tick(self.every)  # the biases of the first tick's samples
+        self._errors(s)
+
+    def _errors(self, s: State) -> None:
+        """The estimate's attitude less the truth ``s``'s, and the gyro bias of the next
+        samples less its estimate, for the inner loops."""
+        roll, pitch, yaw = _euler(self.out)
+        e, bg = self._pending, self._bg
+        dyaw = yaw - s.yaw
+        if not -math.pi < dyaw <= math.pi:
+            dyaw = math.atan2(math.sin(dyaw), math.cos(dyaw))
+        self.fcs.set_errors(roll - s.roll, pitch - s.pitch, dyaw,
+                            e[0] - bg[0], e[1] - bg[1], e[2] - bg[2])  # fmt: skip
+
+    def _tick_fcs(self, s: State) -> None:
+        """A filter tick from the sums of the flight control system (``attach``)."""
+        f = self.force()  # the last step's specific force, which the system adds next step
+        T, dt, e = self.tick_dt, self.dt, self._pending
+        last = [f[0] * dt, f[1] * dt, f[2] * dt]
+        da = self.fcs.imu_deltas(last)
+        d = (
+            da[0] + e[0] * T, da[1] + e[1] * T, da[2] + e[2] * T,
+            da[3] + last[0] + e[3] * T + e[6] * dt,
+            da[4] + last[1] + e[4] * T + e[7] * dt,
+            da[5] + last[2] + e[5] * T + e[8] * dt,
+        )  # fmt: skip
+        self._pending = self.imu.tick(self.every)
+        self.j += self.every
+        if self.ready:
+            bg, ba = self._bg, self._ba
+            tx, ty, tz = d[0] - bg[0] * T, d[1] - bg[1] * T, d[2] - bg[2] * T
+            ux, uy, uz = d[3] - ba[0] * T, d[4] - ba[1] * T, d[5] - ba[2] * T
+            self.rates = (tx / T, ty / T, tz / T)
+            self.f_last = (ux / T, uy / T, uz / T)
+            self._strapdown(tx, ty, tz, ux, uy, uz, T)
+        self.tick += 1
+        self.deltas.append((self.tick, d))
+        self._sample(s)
+        self._filter()
+        self._errors(s)
+
     # ------------------------------------------------------------------ every step
     def step(self, s: State) -> State:
         """The estimate at the state ``s``'s time: the flight's step ``j`` (``s`` read after the
-        step before; the first call, at the start, takes no new sample)."""
+        step before; the first call, at the start, takes no new sample). Attached to the flight
+        control system (``attach``): called on filter ticks only."""
         if self.fresh:  # the start: the aligned estimate
             self.fresh = False
+        elif self.fcs is not None:
+            self._tick_fcs(s)
         else:  # the body rates over the last step: JSBSim turned the body at those at its start
             self._advance(s, self.w_prev, self.force())
         self.w_prev = (s.p, s.q, s.r)

@@ -71,17 +71,17 @@ class Imu:
             rng.standard_normal(6)
             * np.r_[three * spec.gyro_turn_on_rad_s, three * spec.accel_turn_on_mps2]
         )
-        self.instability = GaussMarkov(
+        self._gm = (
             np.r_[
                 three * spec.gyro_bias_instability_rad_s, three * spec.accel_bias_instability_mps2
             ],
             np.r_[three * spec.gyro_bias_corr_s, three * spec.accel_bias_corr_s],
-            dt,
-            rng,
         )
+        self.instability = GaussMarkov(*self._gm, dt, rng)
         self.rw = np.zeros(6)
         self._block: list[list[float]] = []
         self._i = 0
+        self._tick_n, self._ticks, self._ti = 0, [], 0
 
     def draw(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(white noise, bias) of the next ``n`` steps, each (n, 6): gyro x y z rad/s, accel x y z
@@ -90,6 +90,29 @@ class Imu:
         walk = self.rw + np.cumsum(self.rng.standard_normal((n, 6)) * self.walk, axis=0)
         self.rw = walk[-1].copy()
         return white, self.turn_on + self.instability.draw(n) + walk
+
+    def tick(self, n: int) -> list[float]:
+        """The next ``n`` steps at once (a filter tick): the gyro's and the accelerometer's
+        biases (6 values, held over the tick) and the sum of the accelerometer's white noise
+        over its n samples (3, σ·√n); the gyro's white noise is drawn per step by the flight
+        control system (``flightsim.fcs``). The biases' processes run at the tick's step, from
+        where the per-step ones stand (the same statistics at the ticks' times)."""
+        if self._tick_n != n:  # the processes at the tick's step, from their state now
+            x = self.instability.x.copy()
+            self.instability = GaussMarkov(*self._gm, self.dt * n, self.rng)
+            self.instability.x = x
+            self._tick_n, self._ticks, self._ti = n, [], 0
+        if self._ti == len(self._ticks):
+            root = math.sqrt(n)
+            white = self.rng.standard_normal((BLOCK, 3)) * (self.white[3:] * root)
+            steps = self.rng.standard_normal((BLOCK, 6)) * (self.walk * root)
+            walk = self.rw + np.cumsum(steps, axis=0)
+            self.rw = walk[-1].copy()
+            bias = self.turn_on + self.instability.draw(BLOCK) + walk
+            self._ticks, self._ti = np.c_[bias, white].tolist(), 0
+        e = self._ticks[self._ti]
+        self._ti += 1
+        return e
 
     def next(self) -> list[float]:
         """The six errors of the next step."""

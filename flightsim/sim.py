@@ -170,12 +170,13 @@ def fly(
         controller.hold_integrators = True
     lift_off_m = vehicle.gear_m + LIFT_OFF_M
     use_fcs, system = getattr(vehicle, "use_fcs", None), None
-    if config.fcs and profile.ideal and use_fcs is not None and hasattr(controller, "fcs_system"):
+    if config.fcs and use_fcs is not None and hasattr(controller, "fcs_system"):
+        imu = None if profile.ideal else profile.imu  # the gyro's white noise per step:
+        sigma = None if imu is None else imu.gyro_noise_rad_s_rthz / math.sqrt(dt)
         if not vehicle.esc_delay_steps:
-            system = controller.fcs_system(vehicle.motor_volts, vehicle.esc_outputs)
+            system = controller.fcs_system(vehicle.motor_volts, vehicle.esc_outputs, sigma)
     if use_fcs is not None:  # the inner loops inside JSBSim, or the model alone
         use_fcs(system)
-    in_fcs = system is not None
     if on_ground:
         vehicle.reset(x0, y0, h0 + vehicle.gear_m, yaw0, h0, 0.0, seed)
     else:
@@ -205,13 +206,11 @@ def fly(
     airborne = not on_ground
     exit_ = None
     sat_steps = tilt_steps = 0
-    k = 0
     next_progress = 1.0
     state = vehicle.state()
-    fcs = vehicle.fcs if in_fcs else None
+    fcs = vehicle.fcs if system is not None else None
     if fcs is not None:
         fcs.start(controller, state, holding, vehicle.pack_ratio)
-    pos_every = getattr(controller, "pos_every", 1)
     shift = None  # with sensors: where the vehicle believes it starts, less the reference's start
     lifted = not on_ground
     lift_t = 0.0
@@ -219,6 +218,8 @@ def fly(
         nav.start(state, z0)  # the mission's start height: the vehicle's home
         ex, ey, ez = nav.position()
         shift = (ex - x0, ey - y0, ez - z0)
+        if fcs is not None:
+            nav.attach(fcs, state)
     battery = getattr(vehicle, "battery", None)
     weather = getattr(vehicle, "update_weather", None)
     weather_every = getattr(vehicle, "weather_every", 10)
@@ -255,12 +256,13 @@ def fly(
                 holding = controller.hold_integrators = False
                 if fcs is not None:
                     fcs.hold(False)
-        # The controller acts on the state now (read after the last physics step), or on the
-        # navigation filter's estimate of it from the sensors' samples of it.
+        # The controller acts on the state now (read after the last step), or on the estimate
         if nav is None:
             estimate, target = state, point
         else:
-            estimate, target = nav.step(state), point
+            if fcs is None or k % nav.every == 0:  # with fcs: on filter ticks
+                estimate = nav.step(state)
+            target = point
             if shift is not None:  # take off from where the vehicle believes it stands
                 target, shift = _shifted(
                     point, shift, 1.0 if not lifted else 1.0 - (t - lift_t) / START_BLEND_S
@@ -271,7 +273,7 @@ def fly(
             vehicle.set_motors(u)
             sat_steps += d.motor_saturated
         else:  # the position loop here, the inner loops in JSBSim's run
-            if k % pos_every == 0:
+            if k % controller.pos_every == 0:
                 controller.outer(estimate, target)
                 fcs.setpoints(controller, target.yaw_rate)
             else:
