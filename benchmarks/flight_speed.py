@@ -2,13 +2,17 @@
 bare JSBSim, for each vehicle.
 
 In one run on this machine, for each vehicle of ``flightsim.vehicles``:
-- bare JSBSim: ``FGFDMExec.run()`` of the vehicle's model at its rate (``VehicleSpec.rate_hz``)
-  with fixed motor commands, in a hover;
+- bare JSBSim: ``FGFDMExec.run()`` of the vehicle's model alone at its rate
+  (``VehicleSpec.rate_hz``) with fixed motor commands, in a hover: the model as it is shipped
+  (the F450's own bundled flight control, its rate loop disengaged, included), without the
+  system of ours that ``flightsim.fcs`` adds for a flight;
 - the closed loop: ``flightsim.sim.fly_scene`` of the ``real_dem`` plan (PSOBA, seed 1) in calm
   air flown by that vehicle on the true state (``--sensors PROFILE``: on that sensor profile,
-  through the navigation filter), timed around the call: building the vehicle and the controller,
-  then the whole flight (state read-out, terrain under the vehicle, wind profile, battery,
-  controller, logging, exit tests);
+  through the navigation filter), timed around the call: building the vehicle (its model loaded
+  with our system: the cascade's inner loops, and with sensors the IMU's sums, inside JSBSim's
+  flight control; ``--loops python``: every loop in Python instead) and the controller, then
+  the whole flight (JSBSim with the inner loops, state read-out, terrain under the vehicle,
+  wind profile, battery, the position loop, the filter, logging, exit tests);
 and prints steps per second of both, the real-time factor of the closed loop, and the ratio of
 one closed-loop step to one bare step (targets: ≤ 1.3 on ``ideal`` sensors, ≤ 1.6 on a profile
 with the navigation filter).
@@ -18,7 +22,7 @@ machine other processes' work then does not count against either side. The bare 
 before and after the closed loop and their mean taken, the two printed (their spread says how
 steady the machine was).
 
-    python benchmarks/flight_speed.py [--vehicle f450] [--sensors standard]
+    python benchmarks/flight_speed.py [--vehicle f450] [--sensors standard] [--loops python]
 """
 
 from __future__ import annotations
@@ -39,10 +43,16 @@ def main() -> None:
         default="ideal",
         help="the sensor profile flown (default ideal: the true state; flightsim.sensors)",
     )
+    ap.add_argument(
+        "--loops",
+        choices=["jsbsim", "python"],
+        default="jsbsim",
+        help="where the inner loops run (default: inside JSBSim, flightsim.fcs)",
+    )
     args = ap.parse_args()
 
     from flightsim.frames import TangentPlane
-    from flightsim.sim import fly_scene
+    from flightsim.sim import FlightConfig, fly_scene
     from flightsim.trajectory import timed_reference
     from flightsim.vehicle import Quadcopter
     from flightsim.vehicles import Loadout
@@ -69,7 +79,8 @@ def main() -> None:
 
         before = bare_step()
         t = time.process_time()
-        log = fly_scene(scene, ref, Wind(), seed=1, load=load, sensors=args.sensors)
+        config = FlightConfig(fcs=args.loops == "jsbsim")
+        log = fly_scene(scene, ref, Wind(), seed=1, load=load, sensors=args.sensors, config=config)
         wall = time.process_time() - t
         after = bare_step()
         bare = 0.5 * (before + after)
@@ -81,7 +92,8 @@ def main() -> None:
             f"{1 / before:.0f} before, {1 / after:.0f} after the closed loop)"
         )
         print(
-            f"{name}: closed loop on {args.scene}, {args.sensors} sensors at {log.rate_hz:g} Hz: "
+            f"{name}: closed loop on {args.scene}, {args.sensors} sensors at {log.rate_hz:g} Hz, "
+            f"inner loops in {'JSBSim' if config.fcs else 'Python'}: "
             f"{1 / closed:9.0f} steps/s "
             f"({log.duration_s / wall:5.0f}× real time), {log.duration_s:.0f} s flown in {wall:.1f} s of CPU, "
             f"{log.status.value}"

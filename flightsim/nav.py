@@ -1,13 +1,16 @@
 """The navigation the controller flies on: the sensors sampled from the true state, an
 error-state EKF on a delayed time horizon, and an output predictor that brings its estimate to
-the current time (after PX4 EKF2's design). ``fly`` calls :meth:`Navigator.step` every step.
+the current time (after PX4 EKF2's design). ``fly`` calls :meth:`Navigator.step` every step, or,
+with the inner loops in JSBSim (:meth:`Navigator.attach`, ``flightsim.fcs``), once a filter tick.
 
     nav = Navigator(profile, vehicle, seed)
     nav.start(state)                  # align on the vehicle at rest, ALIGN_S of sensor data
     estimate = nav.step(state)        # every physics step: a State the controller acts on
     sigma, nees = nav.uncertainty(state)   # 1σ of position, velocity, attitude; the NEES
 
-Rates. The IMU (``flightsim.sensor_models``) is sampled every physics step (its true inputs over
+Rates. With the loops in JSBSim the gyro's samples (white noise per step) and the specific force
+are summed there and the IMU's other errors added here once a tick (``Imu.tick``); otherwise
+the IMU (``flightsim.sensor_models``) is sampled every physics step (its true inputs over
 the step: the body rates at its start, which JSBSim turns the body at, and JSBSim's specific
 force, ``Quadcopter.specific_force``: a delta-angle and delta-velocity IMU); its
 samples are summed into delta angles and velocities over each filter period (FILTER_HZ, 100 Hz).

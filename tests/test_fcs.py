@@ -104,3 +104,39 @@ def test_a_subclass_with_its_own_step_flies_in_python():
             return super().step(s, ref)
 
     assert Own().fcs_system() is None and Controller().fcs_system() is not None
+
+
+def test_on_sensors_the_loops_in_jsbsim_fly_as_those_in_python(write_scene):
+    """The same flight on ``standard`` sensors: the gyro's noise is drawn by JSBSim instead of
+    the IMU's generator, so the flights are statistically alike, not equal: the navigation's
+    error and the tracking within a tenth of the GNSS's error, the attitude error within 0.3°."""
+    scene = load_scene(write_scene(FLAT))
+    ref = timed_reference(np.array([[50, 50, 230], [120, 60, 232], [150, 120, 236]], float))
+    logs = []
+    for fcs in (False, True):
+        vehicle = make_vehicle(scene, load=Loadout(VEHICLES["m300class"]))
+        logs.append(fly(vehicle, default_controller(vehicle), ref, scene, Wind(), seed=1,
+                        config=FlightConfig(fcs=fcs), sensors="standard", sensor_seed=3))  # fmt: skip
+    a, b = (log.nav_summary() for log in logs)
+    assert logs[0].status is logs[1].status
+    assert abs(a["rms_position_error_m"] - b["rms_position_error_m"]) < 0.1
+    assert abs(a["max_attitude_error_deg"] - b["max_attitude_error_deg"]) < 0.3
+    assert b["consistent"] and np.isfinite(logs[1].nees).all()
+    track = [np.abs(log.pos - log.pos_sp).max() for log in logs]
+    assert abs(track[0] - track[1]) < 0.1
+    assert logs[1].energy_used_wh == pytest.approx(logs[0].energy_used_wh, rel=0.01)
+
+
+def test_the_imu_over_a_tick_has_the_statistics_of_its_steps():
+    """``Imu.tick(n)``: the accelerometer's white noise summed over n steps has σ·√n; the
+    biases start from the turn-on bias and move slowly."""
+    from flightsim.sensor_models import Imu, sensor_generators
+    from flightsim.sensors import sensor_profile
+
+    spec = sensor_profile("standard").imu
+    imu = Imu(spec, 0.002, sensor_generators(5)["imu"])
+    ticks = np.array([imu.tick(5) for _ in range(20000)])
+    sigma = spec.accel_noise_mps2_rthz / np.sqrt(0.002) * np.sqrt(5)
+    assert np.allclose(ticks[:, 6:].std(axis=0), sigma, rtol=0.03)
+    assert np.allclose(ticks[:, :6].mean(axis=0), imu.turn_on, atol=5 * spec.accel_turn_on_mps2)
+    assert np.abs(np.diff(ticks[:, :3], axis=0)).max() < 1e-5  # rad/s per 10 ms
