@@ -83,6 +83,23 @@ def test_a_step_that_saturates_counts_the_same_saturated_steps(write_scene, vehi
     _same(a, b)
 
 
+@pytest.mark.parametrize("rate_hz", [1000.0, 1500.0])
+def test_at_other_physics_rates_the_loops_keep_their_steps(write_scene, rate_hz):
+    """At 1000 and 1500 Hz the attitude loop runs every 4th and 6th step (a step counter, not
+    the toggle of 500 Hz) and the position loop every 10th and 15th: the same flight."""
+    scene = load_scene(write_scene(FLAT))
+    g = 200.0
+    ref = timed_reference(np.array([[20, 20, g], [20, 20, g + 6], [40, 24, g + 7]], float))
+    logs = []
+    for fcs in (False, True):
+        vehicle = make_vehicle(scene, rate_hz=rate_hz)
+        controller = default_controller(vehicle)
+        logs.append(fly(vehicle, controller, ref, scene, Wind(turbulence=2, turbulence_wind_mps=6.0),
+                        seed=2, config=FlightConfig(fcs=fcs)))  # fmt: skip
+    assert controller.att_every == round(rate_hz / 250) and controller.pos_every > 5
+    _same(*logs)
+
+
 def test_the_system_is_the_controller_and_loads_with_the_model():
     spec = VEHICLES["f450"]
     c = Controller(spec.plant, spec.gains, spec.limits, dt=0.002)
