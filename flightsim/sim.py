@@ -298,12 +298,12 @@ def fly(
         )
         if n == 1:
             vehicle.step()
-        else:
+        elif fcs is None:
             vehicle.step(draw=False)
-            if fcs is None:
-                power_w = power() if power is not None else 0.0
-            else:  # the system sums the power after each step from here on
-                fcs.set_power(0.0)
+            power_w = power() if power is not None else 0.0
+        else:  # the system sums the power after each step from here on
+            run()
+            fcs.set_power(0.0)
         # ------------------------------------------------ exits: contacts every physics step, control at CHECK_HZ
         if not airborne:
             airborne = took_off(clear)

@@ -45,9 +45,7 @@ from .frames import (
     FT,
     TangentPlane,
     enu_from_ned,
-    euler_enu_from_ned,
     euler_ned_from_enu,
-    flu_from_frd,
     ned_from_enu,
     wrap_pi,
 )
@@ -419,12 +417,13 @@ class Quadcopter:
         """The true state now, in the project's frames."""
         x, y = self.plane.to_local(self._lat(), self._lon())
         vn, ve, vd = self._vel
-        vx, vy, vz = enu_from_ned(vn(), ve(), vd())
         phi, theta, psi = self._euler
-        roll, pitch, yaw = euler_enu_from_ned(phi(), theta(), psi())
         p, q, r = self._rates
-        p, q, r = flu_from_frd(p(), q(), r())
-        return State(x, y, self._h() * FT, vx * FT, vy * FT, vz * FT, roll, pitch, yaw, p, q, r)
+        yaw = 1.5707963267948966 - psi()  # frames.euler_enu_from_ned, enu_from_ned, flu_from_frd
+        return State(
+            x, y, self._h() * FT, ve() * FT, vn() * FT, -vd() * FT,
+            phi(), -theta(), math.atan2(math.sin(yaw), math.cos(yaw)), p(), -q(), -r(),
+        )  # fmt: skip
 
     def specific_force(self) -> tuple[float, float, float]:
         """The true specific force at the centre of gravity (every force but gravity, over the
