@@ -26,6 +26,12 @@ as ``Controller.step`` runs it: a channel ``execute`` flag from a step counter r
 JSBSim's ``execrate``, whose phase is set by the frames run since the last reset (the reset's
 spin-up included) and cannot be set.
 
+With sensors (``gyro_sigma``): the gyro's sample of each step (the body rates at its start, white
+noise drawn by JSBSim's generator, ``<random>``) and the specific force are summed into the delta
+angle and velocity (``da-*``, ``dv-*``) that ``flightsim.nav`` reads once a filter tick; the rate
+loop flies on the sample plus the gyro bias's error (``gbe-*``), the attitude loop on the truth
+plus the estimate's error (``err-*``), both written by the navigation on each filter tick.
+
 Diagnostics: the motor saturation of each step (``fcs/psoba/sat``, what holds the integrators on
 the next step) and its count over the flight (``sat-steps``); the integrators are held while
 ``fcs/psoba/hold`` is set (the vehicle on its gear). The motors' electrical power after each step

@@ -3,6 +3,7 @@ sensor (``numpy.random.SeedSequence`` spawned from the sensor seed, so one senso
 move another's), the noise drawn in blocks, handed out one sample at a time as Python floats.
 
     imu = Imu(spec, dt, rng);      e = imu.next()          # 6 errors: gyro x y z, accel x y z
+                                   b = imu.tick(n)         # over n steps: 6 biases, accel noise
     gnss = Gnss(spec, rng);        pos, vel = gnss.fix(p, v)   # one epoch
     baro = Baro(spec, rng);        h = baro.height(z)
     mag = Magnetometer(spec, rng); psi = mag.heading(yaw)

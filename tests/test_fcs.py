@@ -55,8 +55,8 @@ def _same(a, b):
 
 @pytest.mark.parametrize("vehicle_name", ["f450", "m300class"])
 def test_a_ground_start_and_a_step_fly_the_same_in_jsbsim_as_in_python(write_scene, vehicle_name):
-    """Take-off from the gear (integrators held until lift-off), a climb and a hard sideways
-    step that saturates the motors and the tilt, a gust and turbulence."""
+    """Take-off from the gear (integrators held until lift-off), a climb and a leg in a steady
+    wind with turbulence and a gust."""
     scene = load_scene(write_scene(FLAT))
     g = 200.0
     ref = timed_reference(np.array([[20, 20, g], [20, 20, g + 6], [60, 24, g + 8]], float))
