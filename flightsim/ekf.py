@@ -16,15 +16,42 @@ velocity Δv over Δt (bias-corrected):
 (a = R·f the specific force in ENU, g = (0, 0, −g)), discretised to first order, P ← F·P·Fᵀ + Q.
 The biases' instability, and the barometer's drift on top of its turn-on offset, are carried as
 random walks of the same short-term growth (2σ²/τ), which cover a Gauss–Markov process of that σ
-and τ (the GNSS bias, zero-mean, is the Gauss–Markov process itself). Measurements (Joseph-form updates):
+and τ (the GNSS bias, zero-mean, is the Gauss–Markov process itself). Measurements:
 
     GNSS:         p + b_p,  v                 barometer:     p_z + b_h
     magnetometer: ψ(R) + b_ψ                  levelling:     Rᵀ·(0, 0, g) + b_a  (at rest)
     height:       p_z  (the start's, known)
 
+How it is computed (the filter runs at 100 Hz beside a physics step of a few microseconds, and
+NumPy costs about a microsecond a call, so the calls are few and allocate nothing):
+
+- The nominal state is a list of Python floats (``Ekf.x``: p, v, R row by row, b_g, b_a, b_p,
+  b_h, b_ψ); its prediction, Exp and the corrections are scalar arithmetic. ``p``, ``v``, ``R``,
+  ``bg``, ``ba``, ``bp`` read it as arrays (copies) and set it.
+- The covariance lives in one preallocated 20 × 20 array. F is a preallocated identity whose
+  constant blocks (Δt·I, the GNSS bias's e^(−Δt/τ)) are set once per Δt and whose 24 varying
+  entries (−[Δv×], −R_mid·Δt, −R·Δt) are written with one indexed store a tick; then
+  P ← F·P·Fᵀ is two dense matrix products into work arrays, and Q, diagonal, is added to P's
+  diagonal through a view. The products are the full 20 × 20 ones on purpose: a block-wise
+  propagation (F = I + N, only 9 rows of N non-zero) takes four or more strided products and
+  as many additions, which cost more in NumPy calls than the flops they save.
+- Every measurement's noise is diagonal, so every update is a sequence of scalar updates, one
+  per component, at the same linearisation point (the Jacobian rows and innovations taken at
+  the prior, the innovation of each less its row times the correction so far): this is the
+  batch Kalman update exactly, without a matrix inverse. Each scalar update is P·h (one
+  product with a dense work row h), the gain, and P ← P − (P·h)(P·h)ᵀ/s as one BLAS rank-one
+  update in place (``dger`` of u = P·h/√s with itself, which keeps a symmetric P symmetric
+  bit for bit). This is the standard form, not Joseph's: with the optimal gain the two are the
+  same, Joseph's form guards against a gain that is not optimal and against the rounding of
+  single precision, neither of which arises here (the filter's consistency tests hold, and
+  ``tests/test_ekf.py`` checks the updates against the batch Joseph-form update to 10⁻⁹).
+- :meth:`Ekf.uncertainty` propagates the covariance of position, velocity and attitude to the
+  present (a 9 × 15 Jacobian written by one indexed store, two products) and returns its
+  1σ and the NEES of an error through one Cholesky solve (LAPACK ``dposv``).
+
 Why written here rather than taken from a library: filterpy (unmaintained since 2018) has neither
 an error-state formulation (the attitude error on SO(3)) nor fusion on a delayed time horizon, and
-the filter is some 200 lines of NumPy.
+the filter is some 300 lines of NumPy.
 """
 
 from __future__ import annotations
@@ -33,16 +60,12 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.blas import dger
+from scipy.linalg.lapack import dposv
 
 N = 20
 IP, IV, ITH, IBG, IBA, IBP, IBH, IBM = 0, 3, 6, 9, 12, 15, 18, 19
 _I3 = np.eye(3)
-
-
-_H_GNSS = np.zeros((6, N))
-_H_GNSS[0:3, IP : IP + 3] = _H_GNSS[0:3, IBP : IBP + 3] = _H_GNSS[3:6, IV : IV + 3] = _I3
-_H_BARO = np.zeros(N)
-_H_BARO[IP + 2] = _H_BARO[IBH] = 1.0
 
 
 def skew(a) -> np.ndarray:
@@ -50,22 +73,25 @@ def skew(a) -> np.ndarray:
     return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
 
 
-def exp_so3(phi) -> np.ndarray:
-    """The rotation matrix of the rotation vector ``phi`` (Rodrigues)."""
-    x, y, z = phi
+def _exp9(x: float, y: float, z: float) -> tuple[float, ...]:
+    """Exp of the rotation vector (x, y, z), its matrix row by row (Rodrigues)."""
     t2 = x * x + y * y + z * z
     if t2 < 1e-12:
         a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
     else:
         t = math.sqrt(t2)
         a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
-    return np.array(
-        [
-            [1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
-            [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
-            [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)],
-        ]
-    )
+    bxy, bxz, byz, ax, ay, az = b * x * y, b * x * z, b * y * z, a * x, a * y, a * z
+    return (
+        1.0 - b * (y * y + z * z), bxy - az, bxz + ay,
+        bxy + az, 1.0 - b * (x * x + z * z), byz - ax,
+        bxz - ay, byz + ax, 1.0 - b * (x * x + y * y),
+    )  # fmt: skip
+
+
+def exp_so3(phi) -> np.ndarray:
+    """The rotation matrix of the rotation vector ``phi`` (Rodrigues)."""
+    return np.array(_exp9(float(phi[0]), float(phi[1]), float(phi[2]))).reshape(3, 3)
 
 
 def log_so3(R: np.ndarray) -> np.ndarray:
@@ -113,24 +139,114 @@ class Noise:
     baro_drift_corr_s: float
 
 
+def _flat(n: int, cells) -> np.ndarray:
+    return np.array([r * n + c for r, c in cells], dtype=np.intp)
+
+
+def _block(r0: int, c0: int) -> list[tuple[int, int]]:
+    return [(r0 + i, c0 + j) for i in range(3) for j in range(3)]
+
+
+# F's entries that change every prediction: −[Δv×] (its six off-diagonal cells), −R_mid·Δt, −R·Δt
+_F_VARYING = _flat(
+    N,
+    [(IV, ITH + 1), (IV, ITH + 2), (IV + 1, ITH), (IV + 1, ITH + 2), (IV + 2, ITH), (IV + 2, ITH + 1)]
+    + _block(IV, IBA) + _block(ITH, IBG),
+)  # fmt: skip
+# the 9 × 15 Jacobian of the carried-forward uncertainty: Δt·I, −[a×]·Δt, −R·Δt twice
+_A_VARYING = _flat(
+    15,
+    [(IP, IV), (IP + 1, IV + 1), (IP + 2, IV + 2)]
+    + [(IV, ITH + 1), (IV, ITH + 2), (IV + 1, ITH), (IV + 1, ITH + 2), (IV + 2, ITH), (IV + 2, ITH + 1)]
+    + _block(IV, IBA) + _block(ITH, IBG),
+)  # fmt: skip
+
+
+def _slot(i: int, n: int, shape=None) -> property:
+    """A part of the nominal state ``Ekf.x`` read as an array (a copy) and set from one."""
+
+    def get(self) -> np.ndarray:
+        a = np.array(self.x[i : i + n])
+        return a if shape is None else a.reshape(shape)
+
+    def put(self, value) -> None:
+        self.x[i : i + n] = [float(c) for c in np.ravel(value)]
+
+    return property(get, put)
+
+
 class Ekf:
-    """The filter's state and covariance; :meth:`predict` on the IMU, one method per measurement."""
+    """The filter's state and covariance; :meth:`predict` on the IMU, one method per measurement.
+    The measurement methods return the correction applied (20 floats, the error state's order),
+    or None when nothing was fused (a measurement that is not finite)."""
 
     def __init__(self, noise: Noise, gravity_mps2: float) -> None:
         self.noise, self.g = noise, gravity_mps2
-        self.p, self.v = np.zeros(3), np.zeros(3)
-        self.R = np.eye(3)
-        self.bg, self.ba, self.bp = np.zeros(3), np.zeros(3), np.zeros(3)
-        self.bh = self.bm = 0.0
-        self.P = np.zeros((N, N))
-        self._F = np.eye(N)
-        self._A = np.eye(9, 15)
+        # p, v, R row by row, b_g, b_a, b_p, b_h, b_ψ
+        self.x = [0.0] * 6 + [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0] + [0.0] * 11
+        self._P, self._W, self._F = np.zeros((N, N)), np.empty((N, N)), np.eye(N)
+        self._h, self._ph, self._dx = np.zeros(N), np.empty(N), np.empty(N)
+        self._A, self._WA, self._P9 = np.eye(9, 15), np.empty((9, 15)), np.empty((9, 9))
+        self._views()
+        n = noise
+        self._q9 = np.array([0.0] * 3 + [n.accel_mps2_rthz**2] * 3 + [n.gyro_rad_s_rthz**2] * 3)
+        self._lag_q9 = np.empty(9)
         self._dt = None
+
+    _VIEWS = ("_Pdiag", "_FT", "_AT", "_P9diag")
+
+    def _views(self) -> None:
+        """Views into the work arrays (Q is added to P's diagonal through one); a copy or a
+        pickle of the filter makes them anew."""
+        self._Pdiag = self._P.reshape(-1)[:: N + 1]
+        self._FT, self._AT = self._F.T, self._A.T
+        self._P9diag = self._P9.reshape(-1)[::10]
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._views()
+
+    # ------------------------------------------------------------------ the state
+    @property
+    def P(self) -> np.ndarray:
+        """The covariance (20 × 20), the filter's own array: setting it copies into it."""
+        return self._P
+
+    @P.setter
+    def P(self, value) -> None:
+        self._P[...] = value
+
+    p, v = _slot(0, 3), _slot(3, 3)
+    R = _slot(6, 9, (3, 3))
+    bg, ba, bp = _slot(15, 3), _slot(18, 3), _slot(21, 3)
+
+    @property
+    def bh(self) -> float:
+        return self.x[24]
+
+    @bh.setter
+    def bh(self, value: float) -> None:
+        self.x[24] = float(value)
+
+    @property
+    def bm(self) -> float:
+        return self.x[25]
+
+    @bm.setter
+    def bm(self, value: float) -> None:
+        self.x[25] = float(value)
+
+    @property
+    def yaw(self) -> float:
+        x = self.x
+        return math.atan2(x[9], x[6])
 
     # ------------------------------------------------------------------ prediction
     def _transition(self, dt: float) -> None:
-        n = self.noise
-        F = self._F
+        n, F = self.noise, self._F
         F[IP : IP + 3, IV : IV + 3] = _I3 * dt
         phi_p = math.exp(-dt / n.gnss_bias_corr_s)
         F[IBP : IBP + 3, IBP : IBP + 3] = _I3 * phi_p
@@ -145,124 +261,197 @@ class Ekf:
 
     def predict(self, dtheta, dvel, dt: float) -> None:
         """Advance by ``dt`` on the IMU's delta angle and delta velocity (body, uncorrected)."""
+        self.predict6((*dtheta, *dvel), dt)
+
+    def predict6(self, d, dt: float) -> None:
+        """:meth:`predict` on ``d``, the delta angle and the delta velocity in one sequence of 6."""
         if dt != self._dt:
             self._transition(dt)
-        bg, ba = self.bg, self.ba
-        half = exp_so3(
-            (0.5 * (dtheta[0] - bg[0] * dt), 0.5 * (dtheta[1] - bg[1] * dt), 0.5 * (dtheta[2] - bg[2] * dt))
+        x = self.x
+        px, py, pz, vx, vy, vz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = x[:15]
+        gx, gy, gz, ax, ay, az = x[15:21]
+        h00, h01, h02, h10, h11, h12, h20, h21, h22 = _exp9(
+            0.5 * (d[0] - gx * dt), 0.5 * (d[1] - gy * dt), 0.5 * (d[2] - gz * dt)
+        )
+        # R_mid = R·Exp(Δθ/2)
+        m00 = r00 * h00 + r01 * h10 + r02 * h20
+        m01 = r00 * h01 + r01 * h11 + r02 * h21
+        m02 = r00 * h02 + r01 * h12 + r02 * h22
+        m10 = r10 * h00 + r11 * h10 + r12 * h20
+        m11 = r10 * h01 + r11 * h11 + r12 * h21
+        m12 = r10 * h02 + r11 * h12 + r12 * h22
+        m20 = r20 * h00 + r21 * h10 + r22 * h20
+        m21 = r20 * h01 + r21 * h11 + r22 * h21
+        m22 = r20 * h02 + r21 * h12 + r22 * h22
+        ux, uy, uz = d[3] - ax * dt, d[4] - ay * dt, d[5] - az * dt
+        wx = m00 * ux + m01 * uy + m02 * uz  # Δv, ENU
+        wy = m10 * ux + m11 * uy + m12 * uz
+        wz = m20 * ux + m21 * uy + m22 * uz
+        nvx, nvy, nvz = vx + wx, vy + wy, vz + wz - self.g * dt
+        # R ← R_mid·Exp(Δθ/2)
+        n00 = m00 * h00 + m01 * h10 + m02 * h20
+        n01 = m00 * h01 + m01 * h11 + m02 * h21
+        n02 = m00 * h02 + m01 * h12 + m02 * h22
+        n10 = m10 * h00 + m11 * h10 + m12 * h20
+        n11 = m10 * h01 + m11 * h11 + m12 * h21
+        n12 = m10 * h02 + m11 * h12 + m12 * h22
+        n20 = m20 * h00 + m21 * h10 + m22 * h20
+        n21 = m20 * h01 + m21 * h11 + m22 * h21
+        n22 = m20 * h02 + m21 * h12 + m22 * h22
+        x[:15] = (
+            px + 0.5 * (vx + nvx) * dt, py + 0.5 * (vy + nvy) * dt, pz + 0.5 * (vz + nvz) * dt,
+            nvx, nvy, nvz, n00, n01, n02, n10, n11, n12, n20, n21, n22,
         )  # fmt: skip
-        R_mid = self.R @ half
-        a_dv = R_mid @ (dvel[0] - ba[0] * dt, dvel[1] - ba[1] * dt, dvel[2] - ba[2] * dt)  # Δv, ENU
-        v = self.v
-        v_new = v + a_dv
-        v_new[2] -= self.g * dt
-        self.p += 0.5 * (v + v_new) * dt
-        self.v = v_new
-        self.R = R_new = R_mid @ half
-        F = self._F
-        F[IV : IV + 3, ITH : ITH + 3] = skew(-a_dv)
-        F[IV : IV + 3, IBA : IBA + 3] = R_mid * -dt
-        F[ITH : ITH + 3, IBG : IBG + 3] = R_new * -dt
-        P = F @ self.P @ F.T
-        P.flat[:: N + 1] += self._q
-        self.P = P
+        F, P, W = self._F, self._P, self._W
+        F.flat[_F_VARYING] = (
+            wz, -wy, -wz, wx, wy, -wx,
+            -dt * m00, -dt * m01, -dt * m02, -dt * m10, -dt * m11, -dt * m12,
+            -dt * m20, -dt * m21, -dt * m22,
+            -dt * n00, -dt * n01, -dt * n02, -dt * n10, -dt * n11, -dt * n12,
+            -dt * n20, -dt * n21, -dt * n22,
+        )  # fmt: skip
+        np.matmul(F, P, out=W)
+        np.matmul(W, self._FT, out=P)
+        np.add(self._Pdiag, self._q, out=self._Pdiag)
 
     def propagated(self, dt: float, accel_enu) -> np.ndarray:
         """The covariance of position, velocity and attitude (9 × 9) ``dt`` on, to first order
         at the specific force ``accel_enu``: the uncertainty of an estimate carried forward from
         the filter's time by the IMU."""
-        n = self.noise
-        A = self._A
-        A[IP : IP + 3, IV : IV + 3] = _I3 * dt
-        A[IV : IV + 3, ITH : ITH + 3] = -skew(accel_enu) * dt
-        A[IV : IV + 3, IBA : IBA + 3] = -self.R * dt
-        A[ITH : ITH + 3, IBG : IBG + 3] = -self.R * dt
-        P = A @ self.P[:15, :15] @ A.T
-        P.flat[3 * 10 :: 10] += (
-            [n.accel_mps2_rthz**2 * dt] * 3 + [n.gyro_rad_s_rthz**2 * dt] * 3
-        )  # fmt: skip
-        return P
+        return self._propagate(dt, accel_enu).copy()
+
+    def _propagate(self, dt: float, a) -> np.ndarray:
+        x = self.x
+        ax, ay, az = a[0] * dt, a[1] * dt, a[2] * dt
+        r = [-dt * c for c in x[6:15]]
+        self._A.flat[_A_VARYING] = [dt, dt, dt, az, -ay, -az, ax, ay, -ax, *r, *r]
+        P9 = self._P9
+        np.matmul(self._A, self._P[:15, :15], out=self._WA)
+        np.matmul(self._WA, self._AT, out=P9)
+        np.multiply(self._q9, dt, out=self._lag_q9)
+        np.add(self._P9diag, self._lag_q9, out=self._P9diag)
+        return P9
+
+    def uncertainty(self, dt: float, accel_enu, err) -> tuple[tuple[float, ...], float]:
+        """(the 1σ of :meth:`propagated`'s 9 × 9 covariance, the NEES of the error ``err`` (9:
+        position, velocity, attitude) under it; NaN when it is not positive definite)."""
+        P9 = self._propagate(dt, accel_enu)
+        sigma = tuple([math.sqrt(abs(c)) for c in P9.diagonal().tolist()])
+        _, y, info = dposv(P9, err)
+        if info != 0:  # a diverged filter: no figure
+            return sigma, math.nan
+        return sigma, sum([a * b for a, b in zip(err, y.tolist(), strict=True)])
 
     # ------------------------------------------------------------------ updates
-    def _update(self, H: np.ndarray, innov: np.ndarray, r: np.ndarray) -> np.ndarray:
-        """Fuse ``innov`` (measurement − prediction) of Jacobian ``H``, noise variances ``r``;
-        the correction applied (none for a measurement that is not finite)."""
-        if not np.isfinite(innov).all():
-            return np.zeros(N)
-        P = self.P
-        PHt = P @ H.T
-        S = H @ PHt
-        S.flat[:: len(r) + 1] += r
-        try:
-            K = np.linalg.solve(S, PHt.T).T
-        except np.linalg.LinAlgError:
-            return np.zeros(N)
-        dx = K @ innov
-        self._correct(dx)
-        A = np.eye(N) - K @ H
-        P = A @ P @ A.T + (K * r) @ K.T
-        self.P = 0.5 * (P + P.T)
-        return dx
+    def _update(self, rows, innov, r) -> list[float] | None:
+        """Fuse the measurement components of sparse Jacobian ``rows`` (each a tuple of (index,
+        coefficient)), innovations ``innov`` (measurement − prediction) and noise variances
+        ``r``, as a sequence of scalar updates at the same linearisation point; the correction
+        applied, None for a measurement that is not finite."""
+        if not all(math.isfinite(e) for e in innov):
+            return None
+        P, h, ph, dx = self._P, self._h, self._ph, self._dx
+        dx[:] = 0.0
+        fused = False
+        for row, e, ri in zip(rows, innov, r, strict=True):
+            for i, c in row:
+                h[i] = c
+            np.matmul(P, h, out=ph)
+            s, hdx = float(ri), 0.0
+            for i, c in row:
+                h[i] = 0.0
+                s += c * ph.item(i)
+                hdx += c * dx.item(i)
+            if not s > 0.0:
+                continue
+            f = 1.0 / math.sqrt(s)
+            np.multiply(ph, f, out=ph)  # u = P·h/√s: P ← P − u·uᵀ, dx ← dx + u·(e − h·dx)/√s
+            dx += ph * ((e - hdx) * f)
+            dger(-1.0, ph, ph, a=self._P.T, overwrite_a=1)
+            fused = True
+        if not fused:
+            return None
+        d = dx.tolist()
+        self._correct(d)
+        return d
 
-    def _scalar(self, h: np.ndarray, innov: float, r: float) -> np.ndarray:
-        """A scalar measurement of Jacobian row ``h``; the correction applied."""
-        P = self.P
-        Ph = P @ h
-        s = float(h @ Ph) + r
-        if not (math.isfinite(innov) and s > 0.0):
-            return np.zeros(N)
-        K = Ph / s
-        dx = K * innov
-        self._correct(dx)
-        P -= np.outer(K, Ph)
-        self.P = 0.5 * (P + P.T)
-        return dx
+    def _scalar(self, row, innov: float, r: float) -> list[float] | None:
+        """A scalar measurement of sparse Jacobian ``row``; the correction applied."""
+        if not math.isfinite(innov):
+            return None
+        P, h, ph = self._P, self._h, self._ph
+        for i, c in row:
+            h[i] = c
+        np.matmul(P, h, out=ph)
+        s = r
+        for i, c in row:
+            h[i] = 0.0
+            s += c * ph.item(i)
+        if not s > 0.0:
+            return None
+        f = 1.0 / math.sqrt(s)
+        np.multiply(ph, f, out=ph)
+        d = (ph * (innov * f)).tolist()
+        dger(-1.0, ph, ph, a=P.T, overwrite_a=1)
+        self._correct(d)
+        return d
 
-    def _correct(self, dx: np.ndarray) -> None:
-        self.p += dx[IP : IP + 3]
-        self.v += dx[IV : IV + 3]
-        self.R = exp_so3(dx[ITH : ITH + 3]) @ self.R
-        self.bg += dx[IBG : IBG + 3]
-        self.ba += dx[IBA : IBA + 3]
-        self.bp += dx[IBP : IBP + 3]
-        self.bh += dx[IBH]
-        self.bm += dx[IBM]
+    def _correct(self, d) -> None:
+        """The nominal state moved by the error state ``d`` (20 floats): R ← Exp(δθ)·R."""
+        px, py, pz, vx, vy, vz, r00, r01, r02, r10, r11, r12, r20, r21, r22, *b = self.x
+        e00, e01, e02, e10, e11, e12, e20, e21, e22 = _exp9(d[6], d[7], d[8])
+        self.x = [
+            px + d[0], py + d[1], pz + d[2], vx + d[3], vy + d[4], vz + d[5],
+            e00 * r00 + e01 * r10 + e02 * r20, e00 * r01 + e01 * r11 + e02 * r21,
+            e00 * r02 + e01 * r12 + e02 * r22,
+            e10 * r00 + e11 * r10 + e12 * r20, e10 * r01 + e11 * r11 + e12 * r21,
+            e10 * r02 + e11 * r12 + e12 * r22,
+            e20 * r00 + e21 * r10 + e22 * r20, e20 * r01 + e21 * r11 + e22 * r21,
+            e20 * r02 + e21 * r12 + e22 * r22,
+            b[0] + d[9], b[1] + d[10], b[2] + d[11], b[3] + d[12], b[4] + d[13], b[5] + d[14],
+            b[6] + d[15], b[7] + d[16], b[8] + d[17], b[9] + d[18], b[10] + d[19],
+        ]  # fmt: skip
 
-    def gnss(self, pos, vel, r: np.ndarray) -> np.ndarray:
+    _GNSS_ROWS = (
+        ((IP, 1.0), (IBP, 1.0)), ((IP + 1, 1.0), (IBP + 1, 1.0)), ((IP + 2, 1.0), (IBP + 2, 1.0)),
+        ((IV, 1.0),), ((IV + 1, 1.0),), ((IV + 2, 1.0),),
+    )  # fmt: skip
+    _BARO_ROW = ((IP + 2, 1.0), (IBH, 1.0))
+    _HEIGHT_ROW = ((IP + 2, 1.0),)
+
+    def gnss(self, pos, vel, r) -> list[float] | None:
         """A fix valid now: position (+ the receiver's bias) and velocity, with their noise
         variances ``r`` (6)."""
-        innov = np.empty(6)
-        innov[0:3] = np.asarray(pos) - self.p - self.bp
-        innov[3:6] = np.asarray(vel) - self.v
-        return self._update(_H_GNSS, innov, r)
+        x = self.x
+        innov = (
+            float(pos[0]) - x[0] - x[21], float(pos[1]) - x[1] - x[22], float(pos[2]) - x[2] - x[23],
+            float(vel[0]) - x[3], float(vel[1]) - x[4], float(vel[2]) - x[5],
+        )  # fmt: skip
+        return self._update(self._GNSS_ROWS, innov, [float(a) for a in r])
 
-    def height(self, z: float, r: float) -> np.ndarray:
+    def height(self, z: float, r: float) -> list[float] | None:
         """A direct measurement of the height (the start's, known from the mission)."""
-        h = np.zeros(N)
-        h[IP + 2] = 1.0
-        return self._scalar(h, z - self.p[2], r)
+        return self._scalar(self._HEIGHT_ROW, z - self.x[2], r)
 
-    def baro(self, height: float, r: float) -> np.ndarray:
-        return self._scalar(_H_BARO, height - self.p[2] - self.bh, r)
+    def baro(self, height: float, r: float) -> list[float] | None:
+        x = self.x
+        return self._scalar(self._BARO_ROW, height - x[2] - x[24], r)
 
-    def heading(self, psi: float, r: float) -> np.ndarray:
-        R = self.R
-        d = R[0, 0] ** 2 + R[1, 0] ** 2
-        h = np.zeros(N)
-        h[ITH : ITH + 3] = (-R[0, 0] * R[2, 0] / d, -R[1, 0] * R[2, 0] / d, 1.0)
-        h[IBM] = 1.0
-        innov = (psi - self.yaw - self.bm + math.pi) % (2.0 * math.pi) - math.pi
-        return self._scalar(h, innov, r)
+    def heading(self, psi: float, r: float) -> list[float] | None:
+        x = self.x
+        r00, r10, r20 = x[6], x[9], x[12]
+        d = r00 * r00 + r10 * r10
+        row = ((ITH, -r00 * r20 / d), (ITH + 1, -r10 * r20 / d), (ITH + 2, 1.0), (IBM, 1.0))
+        innov = (psi - math.atan2(r10, r00) - x[25] + math.pi) % (2.0 * math.pi) - math.pi
+        return self._scalar(row, innov, r)
 
-    def level(self, accel, r: float) -> None:
-        """The accelerometer at rest: it senses Rᵀ·(0, 0, g) + b_a."""
-        H = np.zeros((3, N))
-        H[:, ITH : ITH + 3] = self.R.T @ skew((0.0, 0.0, self.g))
-        H[:, IBA : IBA + 3] = _I3
-        innov = np.asarray(accel) - self.R.T @ np.array([0.0, 0.0, self.g]) - self.ba
-        return self._update(H, innov, np.full(3, r))
-
-    # ------------------------------------------------------------------ read-outs
-    @property
-    def yaw(self) -> float:
-        return math.atan2(self.R[1, 0], self.R[0, 0])
+    def level(self, accel, r: float) -> list[float] | None:
+        """The accelerometer at rest: it senses Rᵀ·(0, 0, g) + b_a. Its Jacobian's rows
+        Rᵀ·[(0, 0, g)×] (attitude) and I (the bias), taken at the prior."""
+        x, g = self.x, self.g
+        rows, innov = [], []
+        for i in range(3):
+            r0i, r1i, r2i = x[6 + i], x[9 + i], x[12 + i]  # column i of R
+            rows.append(((ITH, g * r1i), (ITH + 1, -g * r0i), (IBA + i, 1.0)))
+            innov.append(float(accel[i]) - g * r2i - x[18 + i])
+        return self._update(rows, innov, (r, r, r))

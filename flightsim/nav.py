@@ -44,7 +44,7 @@ import numpy as np
 
 from psoba.errors import InputError
 
-from .ekf import ITH, Ekf, Noise, euler_matrix, log_so3, normal_gravity
+from .ekf import ITH, Ekf, Noise, euler_matrix, normal_gravity
 from .sensor_models import Baro, Gnss, Imu, Magnetometer, sensor_generators
 from .vehicle import State
 
@@ -255,7 +255,7 @@ class Navigator:
                     continue
                 replay = True
             else:
-                self.ekf.predict(d[:3], d[3:], self.tick_dt)
+                self.ekf.predict6(d, self.tick_dt)
             self.horizon = k
             replay |= self._fuse(k, replay)
         if replay:
@@ -273,11 +273,11 @@ class Navigator:
                 gnss = True
                 continue
             if kind == "baro":
-                dx = ekf.baro(z, self.profile.baro.noise_m**2)
+                dx = ekf.baro(z, self._r_baro)
             else:
-                dx = ekf.heading(z, self.profile.mag.noise_rad**2)
-            if not (replay or gnss):
-                self._nudge(dx.tolist())
+                dx = ekf.heading(z, self._r_mag)
+            if dx is not None and not (replay or gnss):
+                self._nudge(dx)
         return gnss
 
     def _nudge(self, dx: list[float]) -> None:
@@ -293,8 +293,8 @@ class Navigator:
             r[3] + z * r[0] - x * r[6], r[4] + z * r[1] - x * r[7], r[5] + z * r[2] - x * r[8],
             r[6] - y * r[0] + x * r[3], r[7] - y * r[1] + x * r[4], r[8] - y * r[2] + x * r[5],
         ]  # fmt: skip
-        self._bg = self.ekf.bg.tolist()
-        self._ba = self.ekf.ba.tolist()
+        x = self.ekf.x
+        self._bg, self._ba = x[15:18], x[18:21]
 
     def _initialise(self, k: int, d) -> bool:
         """The EKF at tick ``k`` from its measurements there, fused from broad priors; False if
@@ -310,7 +310,7 @@ class Navigator:
         mags = [z for kk, kind, z in self.queue if kk == k and kind == "mag"]
         yaw = mags[0] if mags else 0.0
         ekf.R = euler_matrix(roll, pitch, yaw)
-        ekf.p, ekf.v = np.array(pos, dtype=float), np.array(vel, dtype=float)
+        ekf.p, ekf.v = pos, vel
         baros = [z for kk, kind, z in self.queue if kk == k and kind == "baro"]
         ekf.bh = baros[0] - pos[2] if baros else 0.0
         i = prof.imu
@@ -324,17 +324,20 @@ class Navigator:
         var[18] = (prof.baro.offset_m**2 + prof.baro.drift_m**2) if prof.baro else 1.0
         var[19] = prof.mag.offset_rad**2 if prof.mag else PRIOR_YAW_RAD**2
         ekf.P = np.diag(var)
+        self._r_baro = prof.baro.noise_m**2 if prof.baro else 0.0
+        self._r_mag = prof.mag.noise_rad**2 if prof.mag else 0.0
         ekf.level(f, i.accel_noise_mps2_rthz**2 / self.tick_dt)
         if self.home_z is not None:
-            ekf.p[2] = self.home_z
+            ekf.x[2] = float(self.home_z)
             ekf.height(self.home_z, HOME_HEIGHT_M**2)
         return True
 
     def _replay(self) -> None:
         """The output at the present: the EKF's state carried over the buffered IMU deltas."""
         ekf, dt = self.ekf, self.tick_dt
-        self.out = ekf.p.tolist() + ekf.v.tolist() + ekf.R.ravel().tolist()
-        bg, ba = ekf.bg.tolist(), ekf.ba.tolist()
+        x = ekf.x  # p, v, R row by row: the output's layout; then the biases
+        self.out = x[:15]
+        bg, ba = x[15:18], x[18:21]
         self._bg, self._ba = bg, ba
         for _, d in self.deltas:
             self._strapdown(
@@ -361,17 +364,35 @@ class Navigator:
     def uncertainty(self, s: State) -> tuple[tuple[float, ...], float]:
         """(1σ of position, velocity and attitude about the ENU axes: 9 values; the normalised
         estimation error squared of the output against the true state ``s``, 9 degrees of
-        freedom), the filter's covariance carried from its horizon to the present."""
+        freedom), the filter's covariance carried from its horizon to the present. The attitude
+        error is Log(R_true·R_outᵀ), computed from the trace and the skew part of that product."""
         o = self.out
-        R = np.array(o[6:15]).reshape(3, 3)
-        lag = (self.j - self.horizon * self.every) * self.dt
-        P = self.ekf.propagated(lag, R @ self.f_last)
-        err = np.array(
-            [s.x - o[0], s.y - o[1], s.z - o[2], s.vx - o[3], s.vy - o[4], s.vz - o[5]]
-            + list(log_so3(euler_matrix(s.roll, s.pitch, s.yaw) @ R.T))
+        e00, e01, e02, e10, e11, e12, e20, e21, e22 = o[6:15]
+        fx, fy, fz = self.f_last
+        accel = (
+            e00 * fx + e01 * fy + e02 * fz,
+            e10 * fx + e11 * fy + e12 * fz,
+            e20 * fx + e21 * fy + e22 * fz,
+        )
+        cr, sr, cp, sp = math.cos(s.roll), math.sin(s.roll), math.cos(s.pitch), math.sin(s.pitch)
+        cy, sy = math.cos(s.yaw), math.sin(s.yaw)
+        t00, t01, t02 = cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr
+        t10, t11, t12 = sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr
+        t20, t21, t22 = -sp, cp * sr, cp * cr
+        # D = T·Eᵀ: D_ij = row i of T · row j of E
+        trace = (
+            t00 * e00 + t01 * e01 + t02 * e02
+            + t10 * e10 + t11 * e11 + t12 * e12
+            + t20 * e20 + t21 * e21 + t22 * e22
         )  # fmt: skip
-        try:
-            nees = float(err @ np.linalg.solve(P, err))
-        except np.linalg.LinAlgError:  # a diverged filter: no figure
-            nees = math.nan
-        return tuple(np.sqrt(np.abs(P.diagonal())).tolist()), nees
+        wx = (t20 * e10 + t21 * e11 + t22 * e12) - (t10 * e20 + t11 * e21 + t12 * e22)
+        wy = (t00 * e20 + t01 * e21 + t02 * e22) - (t20 * e00 + t21 * e01 + t22 * e02)
+        wz = (t10 * e00 + t11 * e01 + t12 * e02) - (t00 * e10 + t01 * e11 + t02 * e12)
+        t = math.acos(min(max(0.5 * (trace - 1.0), -1.0), 1.0))
+        k = 0.5 if t < 1e-6 else t / (2.0 * math.sin(t))
+        err = [
+            s.x - o[0], s.y - o[1], s.z - o[2], s.vx - o[3], s.vy - o[4], s.vz - o[5],
+            wx * k, wy * k, wz * k,
+        ]  # fmt: skip
+        lag = (self.j - self.horizon * self.every) * self.dt
+        return self.ekf.uncertainty(lag, accel, err)
