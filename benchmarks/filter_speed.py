@@ -8,11 +8,12 @@ In one run on this machine, for each vehicle of ``flightsim.vehicles``:
   (default ``standard``), recording what reaches the filter: at every filter tick the IMU's
   summed deltas and the sensor samples taken there, at every log sample the true state. The
   navigator as it stood when the flight started (aligned) is then copied and the recording
-  replayed into the copy, timed as a whole in the process's CPU time: the ticks alone
-  (``Navigator._filter``: the EKF's prediction, the fusions, the output's correction or replay),
-  the ticks with the log samples' 1σ and NEES (``Navigator.uncertainty``), and the EKF's
-  prediction alone (``Ekf.predict6`` on the same deltas). Each replay is run ``--repeat`` times,
-  the least taken.
+  replayed into the copy: the ticks (``Navigator._filter``: the EKF's prediction, the fusions,
+  the output's correction or replay) and the log samples' 1σ and NEES
+  (``Navigator.uncertainty``), the whole in the process's CPU time, each call on the wall
+  clock (``time.perf_counter``, less the timer's own cost) to split the two; and the EKF's
+  prediction alone (``Ekf.predict6`` on the same deltas, CPU time). Each replay is run
+  ``--repeat`` times, the least taken.
 
 Printed per vehicle: microseconds per tick (prediction; fusions and bookkeeping), per log sample,
 and the filter's cost per physics step (the ticks' and the samples' over the flight's steps) as
@@ -78,21 +79,32 @@ def record(scene, ref, load, sensors):
     return start[0], flight, log.steps
 
 
-def replay(nav0, events, with_uncertainty: bool) -> float:
-    """CPU seconds to feed ``events`` into a copy of ``nav0``."""
+def replay(nav0, events) -> tuple[float, float, float]:
+    """Feed ``events`` into a copy of ``nav0``: (CPU seconds of the whole, wall seconds of the
+    ticks, wall seconds of the log samples; each call timed, the timer's own cost taken off)."""
     nav = copy.deepcopy(nav0, {id(nav0.force): nav0.force})
     deltas, queue, filt, unc = nav.deltas, nav.queue, nav._filter, nav.uncertainty
-    t = time.process_time()
+    clock = time.perf_counter
+    t = clock()
+    for _ in range(1000):
+        clock()
+    timer = (clock() - t) / 1000.0
+    tick_s = log_s = 0.0
+    cpu = time.process_time()
     for e in events:
         if e[0] == 0:
             nav.j, nav.tick = e[1], e[2]
             deltas.append((e[2], e[3]))
             queue.extend(e[4])
+            t = clock()
             filt()
-        elif with_uncertainty:
+            tick_s += clock() - t - timer
+        else:
             nav.j, nav.f_last = e[1], e[2]
+            t = clock()
             unc(e[3])
-    return time.process_time() - t
+            log_s += clock() - t - timer
+    return time.process_time() - cpu, tick_s, log_s
 
 
 def predict_only(nav0, events) -> float:
@@ -146,13 +158,13 @@ def main() -> None:
         n_tick = sum(1 for e in events if e[0] == 0)
         n_log = len(events) - n_tick
         before = bare_step()
-        ticks = min(replay(nav0, events, False) for _ in range(args.repeat))
-        both = min(replay(nav0, events, True) for _ in range(args.repeat))
+        runs = [replay(nav0, events) for _ in range(args.repeat)]
         pred = min(predict_only(nav0, events) for _ in range(args.repeat))
         after = bare_step()
         bare = 0.5 * (before + after)
-        per_tick, per_log = ticks / n_tick, max(both - ticks, 0.0) / n_log
-        per_step = both / steps
+        cpu, ticks, logs = min(runs)
+        per_tick, per_log = ticks / n_tick, logs / n_log
+        per_step = cpu / steps
         print(
             f"{name}: bare JSBSim at {q.rate_hz:g} Hz: {bare * 1e6:.2f} µs a step "
             f"({before * 1e6:.2f} before, {after * 1e6:.2f} after the replays)"
@@ -164,10 +176,11 @@ def main() -> None:
         print(
             f"{name}:   per 100 Hz tick {per_tick * 1e6:6.2f} µs "
             f"(prediction {pred / n_tick * 1e6:.2f}, fusions and bookkeeping "
-            f"{(ticks - pred) / n_tick * 1e6:.2f}); per log sample (1σ, NEES) {per_log * 1e6:6.2f} µs"
+            f"{per_tick * 1e6 - pred / n_tick * 1e6:.2f}); per log sample (1σ, NEES) {per_log * 1e6:6.2f} µs"
         )
         print(
-            f"{name}:   the filter per physics step {per_step * 1e6:.2f} µs = "
+            f"{name}:   the filter per physics step (CPU time of the replay over the flight's "
+            f"steps) {per_step * 1e6:.2f} µs = "
             f"{per_step / bare:.2f} bare JSBSim steps"
         )
     print("load average (1, 5, 15 min) at the end: {:.2f} {:.2f} {:.2f}".format(*os.getloadavg()))

@@ -74,10 +74,12 @@ def skew(a) -> np.ndarray:
 
 
 def _exp9(x: float, y: float, z: float) -> tuple[float, ...]:
-    """Exp of the rotation vector (x, y, z), its matrix row by row (Rodrigues)."""
+    """Exp of the rotation vector (x, y, z), its matrix row by row (Rodrigues; below 0.03 rad
+    sin(t)/t and (1 − cos t)/t² from their series to t⁶, exact to rounding there)."""
     t2 = x * x + y * y + z * z
-    if t2 < 1e-12:
-        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    if t2 < 1e-3:
+        a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0))
+        b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0))
     else:
         t = math.sqrt(t2)
         a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
@@ -153,11 +155,10 @@ _F_VARYING = _flat(
     [(IV, ITH + 1), (IV, ITH + 2), (IV + 1, ITH), (IV + 1, ITH + 2), (IV + 2, ITH), (IV + 2, ITH + 1)]
     + _block(IV, IBA) + _block(ITH, IBG),
 )  # fmt: skip
-# the 9 × 15 Jacobian of the carried-forward uncertainty: Δt·I, −[a×]·Δt, −R·Δt twice
+# the 9 × 15 Jacobian of the carried-forward uncertainty: −[a×]·Δt, −R·Δt twice (and Δt·I)
 _A_VARYING = _flat(
     15,
-    [(IP, IV), (IP + 1, IV + 1), (IP + 2, IV + 2)]
-    + [(IV, ITH + 1), (IV, ITH + 2), (IV + 1, ITH), (IV + 1, ITH + 2), (IV + 2, ITH), (IV + 2, ITH + 1)]
+    [(IV, ITH + 1), (IV, ITH + 2), (IV + 1, ITH), (IV + 1, ITH + 2), (IV + 2, ITH), (IV + 2, ITH + 1)]
     + _block(IV, IBA) + _block(ITH, IBG),
 )  # fmt: skip
 
@@ -191,16 +192,17 @@ class Ekf:
         n = noise
         self._q9 = np.array([0.0] * 3 + [n.accel_mps2_rthz**2] * 3 + [n.gyro_rad_s_rthz**2] * 3)
         self._lag_q9 = np.empty(9)
-        self._dt = None
+        self._dt = self._lag = None
 
-    _VIEWS = ("_Pdiag", "_FT", "_AT", "_P9diag")
+    _VIEWS = ("_Pdiag", "_rows", "_P15", "_FT", "_AT", "_P9diag", "_P9T")
 
     def _views(self) -> None:
-        """Views into the work arrays (Q is added to P's diagonal through one); a copy or a
-        pickle of the filter makes them anew."""
-        self._Pdiag = self._P.reshape(-1)[:: N + 1]
+        """Views into the work arrays (Q is added to P's diagonal through one, P·h of a unit
+        row is a sum of P's rows); a copy or a pickle of the filter makes them anew."""
+        P = self._P
+        self._Pdiag, self._rows, self._P15 = P.reshape(-1)[:: N + 1], list(P), P[:15, :15]
         self._FT, self._AT = self._F.T, self._A.T
-        self._P9diag = self._P9.reshape(-1)[::10]
+        self._P9diag, self._P9T = self._P9.reshape(-1)[::10], self._P9.T
 
     def __getstate__(self) -> dict:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
@@ -270,9 +272,19 @@ class Ekf:
         x = self.x
         px, py, pz, vx, vy, vz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = x[:15]
         gx, gy, gz, ax, ay, az = x[15:21]
-        h00, h01, h02, h10, h11, h12, h20, h21, h22 = _exp9(
-            0.5 * (d[0] - gx * dt), 0.5 * (d[1] - gy * dt), 0.5 * (d[2] - gz * dt)
-        )
+        # Exp(Δθ/2), as _exp9
+        hx, hy, hz = 0.5 * (d[0] - gx * dt), 0.5 * (d[1] - gy * dt), 0.5 * (d[2] - gz * dt)
+        t2 = hx * hx + hy * hy + hz * hz
+        if t2 < 1e-3:
+            a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0))
+            b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0))
+        else:
+            t = math.sqrt(t2)
+            a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
+        bxy, bxz, byz, ahx, ahy, ahz = b * hx * hy, b * hx * hz, b * hy * hz, a * hx, a * hy, a * hz
+        h00, h01, h02 = 1.0 - b * (hy * hy + hz * hz), bxy - ahz, bxz + ahy
+        h10, h11, h12 = bxy + ahz, 1.0 - b * (hx * hx + hz * hz), byz - ahx
+        h20, h21, h22 = bxz - ahy, byz + ahx, 1.0 - b * (hx * hx + hy * hy)
         # R_mid = R·Exp(Δθ/2)
         m00 = r00 * h00 + r01 * h10 + r02 * h20
         m01 = r00 * h01 + r01 * h11 + r02 * h21
@@ -298,20 +310,19 @@ class Ekf:
         n20 = m20 * h00 + m21 * h10 + m22 * h20
         n21 = m20 * h01 + m21 * h11 + m22 * h21
         n22 = m20 * h02 + m21 * h12 + m22 * h22
+        hdt = 0.5 * dt
         x[:15] = (
-            px + 0.5 * (vx + nvx) * dt, py + 0.5 * (vy + nvy) * dt, pz + 0.5 * (vz + nvz) * dt,
+            px + (vx + nvx) * hdt, py + (vy + nvy) * hdt, pz + (vz + nvz) * hdt,
             nvx, nvy, nvz, n00, n01, n02, n10, n11, n12, n20, n21, n22,
         )  # fmt: skip
-        F, P, W = self._F, self._P, self._W
+        F, P, W, c = self._F, self._P, self._W, -dt
         F.flat[_F_VARYING] = (
             wz, -wy, -wz, wx, wy, -wx,
-            -dt * m00, -dt * m01, -dt * m02, -dt * m10, -dt * m11, -dt * m12,
-            -dt * m20, -dt * m21, -dt * m22,
-            -dt * n00, -dt * n01, -dt * n02, -dt * n10, -dt * n11, -dt * n12,
-            -dt * n20, -dt * n21, -dt * n22,
+            c * m00, c * m01, c * m02, c * m10, c * m11, c * m12, c * m20, c * m21, c * m22,
+            c * n00, c * n01, c * n02, c * n10, c * n11, c * n12, c * n20, c * n21, c * n22,
         )  # fmt: skip
-        np.matmul(F, P, out=W)
-        np.matmul(W, self._FT, out=P)
+        np.dot(F, P, out=W)
+        np.dot(W, self._FT, out=P)
         np.add(self._Pdiag, self._q, out=self._Pdiag)
 
     def propagated(self, dt: float, accel_enu) -> np.ndarray:
@@ -321,14 +332,17 @@ class Ekf:
         return self._propagate(dt, accel_enu).copy()
 
     def _propagate(self, dt: float, a) -> np.ndarray:
-        x = self.x
+        if dt != self._lag:  # the lag is the same at every log sample of a flight
+            self._A[IP : IP + 3, IV : IV + 3] = _I3 * dt
+            np.multiply(self._q9, dt, out=self._lag_q9)
+            self._lag = dt
         ax, ay, az = a[0] * dt, a[1] * dt, a[2] * dt
-        r = [-dt * c for c in x[6:15]]
-        self._A.flat[_A_VARYING] = [dt, dt, dt, az, -ay, -az, ax, ay, -ax, *r, *r]
+        c = -dt
+        r = [c * e for e in self.x[6:15]]
+        self._A.flat[_A_VARYING] = [az, -ay, -az, ax, ay, -ax, *r, *r]
         P9 = self._P9
-        np.matmul(self._A, self._P[:15, :15], out=self._WA)
-        np.matmul(self._WA, self._AT, out=P9)
-        np.multiply(self._q9, dt, out=self._lag_q9)
+        np.dot(self._A, self._P15, out=self._WA)
+        np.dot(self._WA, self._AT, out=P9)
         np.add(self._P9diag, self._lag_q9, out=self._P9diag)
         return P9
 
@@ -337,31 +351,28 @@ class Ekf:
         position, velocity, attitude) under it; NaN when it is not positive definite)."""
         P9 = self._propagate(dt, accel_enu)
         sigma = tuple([math.sqrt(abs(c)) for c in P9.diagonal().tolist()])
-        _, y, info = dposv(P9, err)
+        _, y, info = dposv(self._P9T, err, overwrite_a=1)  # P9 symmetric: its transpose in place
         if info != 0:  # a diverged filter: no figure
             return sigma, math.nan
         return sigma, sum([a * b for a, b in zip(err, y.tolist(), strict=True)])
 
     # ------------------------------------------------------------------ updates
     def _update(self, rows, innov, r) -> list[float] | None:
-        """Fuse the measurement components of sparse Jacobian ``rows`` (each a tuple of (index,
-        coefficient)), innovations ``innov`` (measurement − prediction) and noise variances
-        ``r``, as a sequence of scalar updates at the same linearisation point; the correction
-        applied, None for a measurement that is not finite."""
+        """Fuse the measurement components of sparse Jacobian ``rows`` (each as :meth:`_project`
+        takes it), innovations ``innov`` (measurement − prediction) and noise variances ``r``,
+        as a sequence of scalar updates at the same linearisation point; the correction applied,
+        None for a measurement that is not finite."""
         if not all(math.isfinite(e) for e in innov):
             return None
-        P, h, ph, dx = self._P, self._h, self._ph, self._dx
+        ph, dx = self._ph, self._dx
         dx[:] = 0.0
         fused = False
         for row, e, ri in zip(rows, innov, r, strict=True):
-            for i, c in row:
-                h[i] = c
-            np.matmul(P, h, out=ph)
-            s, hdx = float(ri), 0.0
-            for i, c in row:
-                h[i] = 0.0
-                s += c * ph.item(i)
-                hdx += c * dx.item(i)
+            s = self._project(row) + float(ri)
+            if type(row[0]) is int:
+                hdx = sum([dx.item(i) for i in row])
+            else:
+                hdx = sum([c * dx.item(i) for i, c in row])
             if not s > 0.0:
                 continue
             f = 1.0 / math.sqrt(s)
@@ -379,14 +390,8 @@ class Ekf:
         """A scalar measurement of sparse Jacobian ``row``; the correction applied."""
         if not math.isfinite(innov):
             return None
-        P, h, ph = self._P, self._h, self._ph
-        for i, c in row:
-            h[i] = c
-        np.matmul(P, h, out=ph)
-        s = r
-        for i, c in row:
-            h[i] = 0.0
-            s += c * ph.item(i)
+        P, ph = self._P, self._ph
+        s = self._project(row) + r
         if not s > 0.0:
             return None
         f = 1.0 / math.sqrt(s)
@@ -395,6 +400,28 @@ class Ekf:
         dger(-1.0, ph, ph, a=P.T, overwrite_a=1)
         self._correct(d)
         return d
+
+    def _project(self, row) -> float:
+        """P·h into the work row for the sparse Jacobian row h (a tuple of indices of
+        coefficient 1, at most two, or of (index, coefficient)); h·P·h."""
+        ph = self._ph
+        if type(row[0]) is int:
+            rows = self._rows
+            if len(row) == 1:
+                np.copyto(ph, rows[row[0]])
+                return ph.item(row[0])
+            i, j = row
+            np.add(rows[i], rows[j], out=ph)
+            return ph.item(i) + ph.item(j)
+        h = self._h
+        for i, c in row:
+            h[i] = c
+        np.dot(self._P, h, out=ph)
+        s = 0.0
+        for i, c in row:
+            h[i] = 0.0
+            s += c * ph.item(i)
+        return s
 
     def _correct(self, d) -> None:
         """The nominal state moved by the error state ``d`` (20 floats): R ← Exp(δθ)·R."""
@@ -412,12 +439,9 @@ class Ekf:
             b[6] + d[15], b[7] + d[16], b[8] + d[17], b[9] + d[18], b[10] + d[19],
         ]  # fmt: skip
 
-    _GNSS_ROWS = (
-        ((IP, 1.0), (IBP, 1.0)), ((IP + 1, 1.0), (IBP + 1, 1.0)), ((IP + 2, 1.0), (IBP + 2, 1.0)),
-        ((IV, 1.0),), ((IV + 1, 1.0),), ((IV + 2, 1.0),),
-    )  # fmt: skip
-    _BARO_ROW = ((IP + 2, 1.0), (IBH, 1.0))
-    _HEIGHT_ROW = ((IP + 2, 1.0),)
+    _GNSS_ROWS = ((IP, IBP), (IP + 1, IBP + 1), (IP + 2, IBP + 2), (IV,), (IV + 1,), (IV + 2,))
+    _BARO_ROW = (IP + 2, IBH)
+    _HEIGHT_ROW = (IP + 2,)
 
     def gnss(self, pos, vel, r) -> list[float] | None:
         """A fix valid now: position (+ the receiver's bias) and velocity, with their noise

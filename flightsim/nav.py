@@ -247,9 +247,9 @@ class Navigator:
         bring the output up to date: recomputed from the EKF after a GNSS fix (or the start);
         after a barometer or magnetometer sample, whose corrections are small, moved by the same
         correction."""
-        replay = False
-        while len(self.deltas) > self.delay:
-            k, d = self.deltas.popleft()
+        deltas, q, replay = self.deltas, self.queue, False
+        while len(deltas) > self.delay:
+            k, d = deltas.popleft()
             if self.horizon is None:
                 if not self._initialise(k, d):
                     continue
@@ -257,7 +257,8 @@ class Navigator:
             else:
                 self.ekf.predict6(d, self.tick_dt)
             self.horizon = k
-            replay |= self._fuse(k, replay)
+            if q and q[0][0] <= k:  # a measurement is due
+                replay |= self._fuse(k, replay)
         if replay:
             self._replay()
 
