@@ -26,20 +26,21 @@ How it is computed (the filter runs at 100 Hz beside a physics step of a few mic
 NumPy costs about a microsecond a call, so the calls are few and allocate nothing):
 
 - The nominal state is a list of Python floats (``Ekf.x``: p, v, R row by row, b_g, b_a, b_p,
-  b_h, b_ψ); its prediction, Exp and the corrections are scalar arithmetic. ``p``, ``v``, ``R``,
+  b_h, b_ψ); its prediction, Exp (below 0.03 rad from the series of sin t/t and (1 − cos t)/t²
+  to t⁶, exact to rounding there) and the corrections are scalar arithmetic. ``p``, ``v``, ``R``,
   ``bg``, ``ba``, ``bp`` read it as arrays (copies) and set it.
 - The covariance lives in one preallocated 20 × 20 array. F is a preallocated identity whose
   constant blocks (Δt·I, the GNSS bias's e^(−Δt/τ)) are set once per Δt and whose 24 varying
   entries (−[Δv×], −R_mid·Δt, −R·Δt) are written with one indexed store a tick; then
-  P ← F·P·Fᵀ is two dense matrix products into work arrays, and Q, diagonal, is added to P's
-  diagonal through a view. The products are the full 20 × 20 ones on purpose: a block-wise
+  P ← F·P·Fᵀ is two dense matrix products (``numpy.dot``, about 2 µs) into work arrays, and Q,
+  diagonal, is added to P's diagonal through a view. The products are the full 20 × 20 ones on purpose: a block-wise
   propagation (F = I + N, only 9 rows of N non-zero) takes four or more strided products and
   as many additions, which cost more in NumPy calls than the flops they save.
 - Every measurement's noise is diagonal, so every update is a sequence of scalar updates, one
   per component, at the same linearisation point (the Jacobian rows and innovations taken at
   the prior, the innovation of each less its row times the correction so far): this is the
-  batch Kalman update exactly, without a matrix inverse. Each scalar update is P·h (one
-  product with a dense work row h), the gain, and P ← P − (P·h)(P·h)ᵀ/s as one BLAS rank-one
+  batch Kalman update exactly, without a matrix inverse. Each scalar update is P·h (a sum
+  of P's rows for a Jacobian row of ones, else one product with a dense work row), the gain, and P ← P − (P·h)(P·h)ᵀ/s as one BLAS rank-one
   update in place (``dger`` of u = P·h/√s with itself, which keeps a symmetric P symmetric
   bit for bit). This is the standard form, not Joseph's: with the optimal gain the two are the
   same, Joseph's form guards against a gain that is not optimal and against the rounding of
@@ -63,61 +64,16 @@ import numpy as np
 from scipy.linalg.blas import dger
 from scipy.linalg.lapack import dposv
 
+# the rotations, flightsim.so3's, named here too
+from .so3 import euler_matrix as euler_matrix
+from .so3 import exp9
+from .so3 import exp_so3 as exp_so3
+from .so3 import log_so3 as log_so3
+from .so3 import skew as skew
+
 N = 20
 IP, IV, ITH, IBG, IBA, IBP, IBH, IBM = 0, 3, 6, 9, 12, 15, 18, 19
 _I3 = np.eye(3)
-
-
-def skew(a) -> np.ndarray:
-    x, y, z = a
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
-def _exp9(x: float, y: float, z: float) -> tuple[float, ...]:
-    """Exp of the rotation vector (x, y, z), its matrix row by row (Rodrigues; below 0.03 rad
-    sin(t)/t and (1 − cos t)/t² from their series to t⁶, exact to rounding there)."""
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-3:
-        a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0))
-        b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0))
-    else:
-        t = math.sqrt(t2)
-        a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
-    bxy, bxz, byz, ax, ay, az = b * x * y, b * x * z, b * y * z, a * x, a * y, a * z
-    return (
-        1.0 - b * (y * y + z * z), bxy - az, bxz + ay,
-        bxy + az, 1.0 - b * (x * x + z * z), byz - ax,
-        bxz - ay, byz + ax, 1.0 - b * (x * x + y * y),
-    )  # fmt: skip
-
-
-def exp_so3(phi) -> np.ndarray:
-    """The rotation matrix of the rotation vector ``phi`` (Rodrigues)."""
-    return np.array(_exp9(float(phi[0]), float(phi[1]), float(phi[2]))).reshape(3, 3)
-
-
-def log_so3(R: np.ndarray) -> np.ndarray:
-    """The rotation vector of the rotation matrix ``R``."""
-    c = min(max((np.trace(R) - 1.0) / 2.0, -1.0), 1.0)
-    t = math.acos(c)
-    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    if t < 1e-6:
-        return 0.5 * w
-    return w * (t / (2.0 * math.sin(t)))
-
-
-def euler_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """R (FLU body → ENU) of ZYX Euler angles."""
-    cr, sr, cp, sp, cy, sy = (
-        math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch), math.cos(yaw), math.sin(yaw)
-    )  # fmt: skip
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
 
 
 def normal_gravity(lat_deg: float, height_m: float) -> float:
@@ -272,7 +228,7 @@ class Ekf:
         x = self.x
         px, py, pz, vx, vy, vz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = x[:15]
         gx, gy, gz, ax, ay, az = x[15:21]
-        # Exp(Δθ/2), as _exp9
+        # Exp(Δθ/2), as exp9
         hx, hy, hz = 0.5 * (d[0] - gx * dt), 0.5 * (d[1] - gy * dt), 0.5 * (d[2] - gz * dt)
         t2 = hx * hx + hy * hy + hz * hz
         if t2 < 1e-3:
@@ -426,7 +382,7 @@ class Ekf:
     def _correct(self, d) -> None:
         """The nominal state moved by the error state ``d`` (20 floats): R ← Exp(δθ)·R."""
         px, py, pz, vx, vy, vz, r00, r01, r02, r10, r11, r12, r20, r21, r22, *b = self.x
-        e00, e01, e02, e10, e11, e12, e20, e21, e22 = _exp9(d[6], d[7], d[8])
+        e00, e01, e02, e10, e11, e12, e20, e21, e22 = exp9(d[6], d[7], d[8])
         self.x = [
             px + d[0], py + d[1], pz + d[2], vx + d[3], vy + d[4], vz + d[5],
             e00 * r00 + e01 * r10 + e02 * r20, e00 * r01 + e01 * r11 + e02 * r21,
