@@ -9,8 +9,9 @@ In one run on this machine, for each vehicle of ``flightsim.vehicles``:
   summed deltas and the sensor samples taken there, at every log sample the true state. The
   navigator as it stood when the flight started (aligned) is then copied and the recording
   replayed into the copy: the ticks (``Navigator._filter``: the EKF's prediction, the fusions,
-  the output's correction or replay) and the log samples' 1σ and NEES
-  (``Navigator.uncertainty``), the whole in the process's CPU time, each call on the wall
+  the output's correction or replay) and the log samples' 1σ and NEES (as ``fly`` computes them,
+  ``flightsim.nav_log.UncertaintyLog``: recorded at each sample, computed in batches; beside it
+  ``Navigator.uncertainty``, one sample at a time), the whole in the process's CPU time, each call on the wall
   clock (``time.perf_counter``, less the timer's own cost) to split the two; and the EKF's
   prediction alone (``Ekf.predict6`` on the same deltas, CPU time). Each replay is run
   ``--repeat`` times, the least taken.
@@ -47,14 +48,14 @@ def _cpu() -> str:
 def record(scene, ref, load, sensors):
     """Fly once; (the navigator aligned at the flight's start, the ticks, the log samples, the
     flight's physics steps)."""
-    from flightsim import nav as nav_mod
+    from flightsim.nav import Navigator as cls
+    from flightsim.nav_log import UncertaintyLog
     from flightsim.sim import fly_scene
     from psoba.scene import Wind
 
-    cls = nav_mod.Navigator
     events: list = []
     start: list = []
-    filt, unc, begin = cls._filter, cls.uncertainty, cls.start
+    filt, begin, note = cls._filter, cls.start, UncertaintyLog.note
 
     def on_start(self, *a, **k):
         begin(self, *a, **k)
@@ -66,30 +67,37 @@ def record(scene, ref, load, sensors):
         events.append((0, self.j, k, self.deltas[-1][1], fresh))
         filt(self)
 
-    def on_uncertainty(self, s):
-        events.append((1, self.j, self.f_last, s))
-        return unc(self, s)
+    def on_note(self, s):
+        events.append((1, self.nav.j, self.nav.f_last, s))
+        return note(self, s)
 
-    cls.start, cls._filter, cls.uncertainty = on_start, on_filter, on_uncertainty
+    cls.start, cls._filter, UncertaintyLog.note = on_start, on_filter, on_note
     try:
         log = fly_scene(scene, ref, Wind(), seed=1, load=load, sensors=sensors)
     finally:
-        cls.start, cls._filter, cls.uncertainty = begin, filt, unc
+        cls.start, cls._filter, UncertaintyLog.note = begin, filt, note
     flight = [e for e in events if e[0] == 1 or e[1] > 0]  # the alignment's ticks are not replayed
     return start[0], flight, log.steps
 
 
-def replay(nav0, events) -> tuple[float, float, float]:
+def replay(nav0, events) -> tuple[float, float, float, float]:
     """Feed ``events`` into a copy of ``nav0``: (CPU seconds of the whole, wall seconds of the
-    ticks, wall seconds of the log samples; each call timed, the timer's own cost taken off)."""
+    ticks, of the log samples as ``fly`` computes them (``UncertaintyLog``: recorded, then in
+    batches), and of ``Navigator.uncertainty`` at the same samples one at a time; each call
+    timed, the timer's own cost taken off; the last not in the CPU time)."""
+    from flightsim.log import LogBuffer
+    from flightsim.nav_log import UncertaintyLog
+
     nav = copy.deepcopy(nav0, {id(nav0.force): nav0.force})
     deltas, queue, filt, unc = nav.deltas, nav.queue, nav._filter, nav.uncertainty
+    log = LogBuffer(sum(e[0] for e in events) + 1, nav=True)
+    nlog = UncertaintyLog(nav, log)
     clock = time.perf_counter
     t = clock()
     for _ in range(1000):
         clock()
     timer = (clock() - t) / 1000.0
-    tick_s = log_s = 0.0
+    tick_s = log_s = one_s = cpu_one = 0.0
     cpu = time.process_time()
     for e in events:
         if e[0] == 0:
@@ -102,9 +110,18 @@ def replay(nav0, events) -> tuple[float, float, float]:
         else:
             nav.j, nav.f_last = e[1], e[2]
             t = clock()
-            unc(e[3])
+            nlog.note(e[3])
             log_s += clock() - t - timer
-    return time.process_time() - cpu, tick_s, log_s
+            log.n += 1
+            c = time.process_time()
+            t = clock()
+            unc(e[3])
+            one_s += clock() - t - timer
+            cpu_one += time.process_time() - c
+    t = clock()
+    nlog.flush()
+    log_s += clock() - t
+    return time.process_time() - cpu - cpu_one, tick_s, log_s, one_s
 
 
 def predict_only(nav0, events) -> float:
@@ -162,7 +179,7 @@ def main() -> None:
         pred = min(predict_only(nav0, events) for _ in range(args.repeat))
         after = bare_step()
         bare = 0.5 * (before + after)
-        cpu, ticks, logs = min(runs)
+        cpu, ticks, logs, ones = min(runs)
         per_tick, per_log = ticks / n_tick, logs / n_log
         per_step = cpu / steps
         print(
@@ -176,7 +193,8 @@ def main() -> None:
         print(
             f"{name}:   per 100 Hz tick {per_tick * 1e6:6.2f} µs "
             f"(prediction {pred / n_tick * 1e6:.2f}, fusions and bookkeeping "
-            f"{per_tick * 1e6 - pred / n_tick * 1e6:.2f}); per log sample (1σ, NEES) {per_log * 1e6:6.2f} µs"
+            f"{per_tick * 1e6 - pred / n_tick * 1e6:.2f}); per log sample (1σ, NEES) {per_log * 1e6:6.2f} µs "
+            f"(one at a time, Navigator.uncertainty: {ones / n_log * 1e6:.2f} µs)"
         )
         print(
             f"{name}:   the filter per physics step (CPU time of the replay over the flight's "

@@ -44,6 +44,7 @@ from .exits import (
 from .ground import Ground
 from .log import FlightLog, LogBuffer
 from .nav import Navigator
+from .nav_log import UncertaintyLog
 from .parts import FlightController, Vehicle, default_controller, make_vehicle
 from .sensors import SensorProfile, sensor_profile
 from .trajectory import Reference
@@ -178,6 +179,7 @@ def fly(
     log_every = max(1, round(rate_hz / config.log_hz))
     nav = None if profile.ideal else Navigator(profile, vehicle, sensor_seed)
     log = LogBuffer(n_steps // log_every + 2, nav is not None)  # every logged step, and a crash's
+    nlog = None if nav is None else UncertaintyLog(nav, log)  # the 1σ and NEES, in batches
     goal = points[-1].pos
     buildings = scene.buildings
     boxes = box_table(buildings)
@@ -292,13 +294,13 @@ def fly(
         if exit_ is not None:
             if nav is not None:
                 exit_ = _landed_where_meant(exit_, estimate, goal, config.goal_tolerance_m)
-                log.write_nav(estimate, *nav.uncertainty(state))
+                log.write_nav(estimate, *nlog.note(state))
             log.write(t, state, point, d, u, h, vehicle.wind_enu(), battery_state())
             break
         # ------------------------------------------------ the log, and exits on logged steps
         if k % log_every == 0:
             if nav is not None:
-                log.write_nav(estimate, *nav.uncertainty(state))
+                log.write_nav(estimate, *nlog.note(state))
             log.write(t, state, point, d, u, h, vehicle.wind_enu(), battery_state())
             exit_ = goal_reached(t, estimate, goal, t_end_ref, config)
             if exit_ is not None:
@@ -338,6 +340,8 @@ def fly(
     k = min(k, n_steps - 1) if exit_ is None else k
     status, message = exit_ if exit_ is not None else timed_out(timeout)
     steps = k + 1
+    if nlog is not None:
+        nlog.flush()
     return FlightLog(
         **log.arrays(),
         status=status,

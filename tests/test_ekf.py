@@ -227,3 +227,31 @@ def test_the_navigators_uncertainty_is_the_straightforward_one():
     err = np.r_[np.array([s.x, s.y, s.z, s.vx, s.vy, s.vz]) - o[:6], log_so3(true @ R.T)]
     _close(sigma, np.sqrt(np.diag(P9)))
     assert nees == pytest.approx(err @ np.linalg.solve(P9, err), rel=1e-8)
+
+
+def test_the_logs_batched_uncertainty_is_the_navigators():
+    """``flightsim.nav_log.UncertaintyLog`` (what ``fly`` logs, in batches) against
+    ``Navigator.uncertainty`` at the same samples, through a batch boundary."""
+    from flightsim.log import LogBuffer
+    from flightsim.nav_log import UncertaintyLog
+
+    veh = SimpleNamespace(
+        dt=0.002, specific_force=lambda: (0.4, 0.1, G), plane=TangentPlane(36.5, -84.0)
+    )
+    nav = Navigator(sensor_profile("standard"), veh, 6)
+    nav.start(State(0, 0, 100, 0, 0, 0, 0.0, 0.0, -0.3, 0, 0, 0))
+    log = LogBuffer(40, nav=True)
+    nlog = UncertaintyLog(nav, log, batch=7)
+    now, rng = [], np.random.default_rng(2)
+    for j in range(1, 301):
+        s = State(*rng.normal(0.0, 0.05, 6), *rng.normal(0.0, 0.02, 2), -0.3, 0, 0, 0)
+        nav.step(s)
+        if j % 10 == 0:
+            now.append(nav.uncertainty(s))
+            log.write_nav(s, *nlog.note(s))
+            log.n += 1
+    nlog.flush()
+    sigma = np.c_[log.nav["est_sigma_pos"], log.nav["est_sigma_vel"], log.nav["est_sigma_att"]]
+    _close(sigma[: len(now)], np.array([a for a, _ in now]))
+    assert len(now) == 30 and np.isfinite(log.nav["nees"][: len(now)]).all()
+    _close(log.nav["nees"][: len(now)], np.array([b for _, b in now]))
