@@ -48,7 +48,8 @@ NumPy costs about a microsecond a call, so the calls are few and allocate nothin
   ``tests/test_ekf.py`` checks the updates against the batch Joseph-form update to 10⁻⁹).
 - :meth:`Ekf.uncertainty` propagates the covariance of position, velocity and attitude to the
   present (a 9 × 15 Jacobian written by one indexed store, two products) and returns its
-  1σ and the NEES of an error through one Cholesky solve (LAPACK ``dposv``).
+  1σ and the NEES of an error through one Cholesky solve (LAPACK ``dposv``); ``fly`` computes
+  the same for its log in batches (``flightsim.nav_log``).
 
 Why written here rather than taken from a library: filterpy (unmaintained since 2018) has neither
 an error-state formulation (the attitude error on SO(3)) nor fusion on a delayed time horizon, and
