@@ -8,6 +8,7 @@ cascade), in wind, turbulence and over terrain.
     sensors.py     sensor profiles (ideal, standard, rtk, degraded): figures and data sheets
     sensor_models.py  the sensors' error processes, seeded
     ekf.py         the error-state EKF;  nav.py  sensors sampled, delayed fusion, the estimate
+    nav_log.py     the log's 1σ and NEES, in batches;  so3.py  the filter's rotations
     vehicles.py    each vehicle as data (model, masses, pack, limits, its cascade's design)
     vehicle.py     a JSBSim quadcopter;  aircraft.py  its files read;  models/  our aircraft
     battery.py     the pack;  turbulence.py  low-altitude Dryden and the wind's profile
