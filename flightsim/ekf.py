@@ -147,7 +147,8 @@ class Ekf:
         self._A, self._WA, self._P9 = np.eye(9, 15), np.empty((9, 15)), np.empty((9, 9))
         self._views()
         n = noise
-        self._q9 = np.array([0.0] * 3 + [n.accel_mps2_rthz**2] * 3 + [n.gyro_rad_s_rthz**2] * 3)
+        # the noise densities of position, velocity and attitude: the carried-forward Q per second
+        self.q9 = np.array([0.0] * 3 + [n.accel_mps2_rthz**2] * 3 + [n.gyro_rad_s_rthz**2] * 3)
         self._lag_q9 = np.empty(9)
         self._dt = self._lag = None
 
@@ -291,7 +292,7 @@ class Ekf:
     def _propagate(self, dt: float, a) -> np.ndarray:
         if dt != self._lag:  # the lag is the same at every log sample of a flight
             self._A[IP : IP + 3, IV : IV + 3] = _I3 * dt
-            np.multiply(self._q9, dt, out=self._lag_q9)
+            np.multiply(self.q9, dt, out=self._lag_q9)
             self._lag = dt
         ax, ay, az = a[0] * dt, a[1] * dt, a[2] * dt
         c = -dt

@@ -61,7 +61,7 @@ class UncertaintyLog:
         m, self.n = self.n, 0
         if m == 0:
             return
-        sigma, nees = batch_uncertainty(self.nav.ekf._q9, self.P[:m], self.f[:m])
+        sigma, nees = batch_uncertainty(self.nav.ekf.q9, self.P[:m], self.f[:m])
         nav, rows = self.log.nav, self.rows[:m]
         nav["est_sigma_pos"][rows] = sigma[:, 0:3]
         nav["est_sigma_vel"][rows] = sigma[:, 3:6]
@@ -92,7 +92,7 @@ def batch_uncertainty(q9: np.ndarray, P15: np.ndarray, f: np.ndarray):
     """(1σ (m × 9), NEES (m)) of m samples: ``P15`` their covariances (m × 15 × 15), ``f`` their
     records (m × 37: lag, the EKF's R, the output's p, v, R, the specific force, the true
     position, velocity and Euler angles), ``q9`` the noise densities of position, velocity and
-    attitude (``Ekf._q9``)."""
+    attitude (``Ekf.q9``)."""
     m = len(f)
     lag = f[:, 0]
     Re = f[:, 1:10].reshape(m, 3, 3)
