@@ -88,16 +88,18 @@ class Obstacles:
         positive), evaluated only for points within the margin of the prisms' boxes."""
         if not len(prisms):
             return out
-        p = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
+        p = np.asarray(xyz, dtype=np.float64)
+        x, y, z = (p[..., k].reshape(-1) for k in range(3))  # no copy of contiguous planes
         m = self.margin_m
         x0, y0, x1, y1 = (np.array([pr.bounds[k] for pr in prisms.prisms]) for k in range(4))
         top = max(pr.top_m for pr in prisms.prisms)
-        near = (p[:, 0] > x0.min() - m) & (p[:, 0] < x1.max() + m)
-        near &= (p[:, 1] > y0.min() - m) & (p[:, 1] < y1.max() + m) & (p[:, 2] < top + m)
+        near = (x > x0.min() - m) & (x < x1.max() + m)
+        near &= (y > y0.min() - m) & (y < y1.max() + m) & (z < top + m)
         idx = np.flatnonzero(near)
         if idx.size:
             o = out.reshape(-1)
-            o[idx] = np.maximum(o[idx], m - prisms.signed_distance(p[idx]))
+            q = np.stack([x[idx], y[idx], z[idx]], axis=-1)
+            o[idx] = np.maximum(o[idx], m - prisms.signed_distance(q))
         return out
 
     def building_depth(self, xyz: np.ndarray) -> np.ndarray:

@@ -234,7 +234,11 @@ class CostModel:
         """The samples the spatial terms are evaluated on: (pop, n+2, 3) → (pop, S, 3)."""
         if self.smooth:
             shape = (*paths.shape[:-2], self.basis.B.shape[0], 3)
-            return np.matmul(self.basis.B, paths, out=ws.get("pts", shape))
+            pts = np.matmul(self.basis.B, paths, out=ws.get("pts", shape))
+            # each coordinate contiguous: every term reads the coordinates one at a time
+            planes = ws.get("pts_planes", (3, *shape[:-1]))
+            np.copyto(planes, np.moveaxis(pts, -1, 0))
+            return np.moveaxis(planes, 0, -1)
         a = paths[..., :-1, None, :]
         b = paths[..., 1:, None, :]
         t = self._t[:, None]
@@ -313,11 +317,12 @@ class CostModel:
         Σ_j w_j·δ_j / (L0·ℓ), as a (5, pop) array under ``P``, with ``feasible`` (pop,) and the
         spatial quantities of :meth:`spatial`."""
         cs = (*pts.shape[:-2], pts.shape[-2] - 1)
-        d = np.subtract(pts[..., 1:, :], pts[..., :-1, :], out=ws.get("d", (*cs, 3)))
-        h2 = np.multiply(d[..., 0], d[..., 0], out=ws.get("h2", cs))
-        t = np.multiply(d[..., 1], d[..., 1], out=ws.get("t", cs))
+        p = np.moveaxis(pts, -1, 0)  # (3, pop, S): contiguous planes from :meth:`geometry`
+        d = np.subtract(p[..., 1:], p[..., :-1], out=ws.get("d", (3, *cs)))
+        h2 = np.multiply(d[0], d[0], out=ws.get("h2", cs))
+        t = np.multiply(d[1], d[1], out=ws.get("t", cs))
         np.add(h2, t, out=h2)
-        np.multiply(d[..., 2], d[..., 2], out=t)
+        np.multiply(d[2], d[2], out=t)
         seg = np.sqrt(np.add(h2, t, out=t), out=ws.get("seg", cs))
         spacing, w = self.sample_weights(seg, np.sqrt(h2, out=h2), ws)
         sp = self.spatial(pts, spacing, ws)
@@ -328,7 +333,7 @@ class CostModel:
         low = ws.get("low", pts.shape[:-1], np.bool_)
         np.less(sp["clearance"], self.scene.airspace.min_clearance_m - _TOL, out=low)
         sp["feasible"] = ~low.any(axis=-1) & np.all(depth[1:].max(axis=-1) <= _TOL, axis=0)
-        sp["chords"], sp["dz"] = seg, d[..., 2]
+        sp["chords"], sp["dz"] = seg, d[2]
         return sp
 
     def manoeuvre(self, paths: np.ndarray) -> np.ndarray:
