@@ -104,6 +104,8 @@ def buildings_signed_distance(buildings: Sequence[Building], xyz: np.ndarray) ->
 def _zeros(shape, out: np.ndarray | None) -> np.ndarray:
     if out is None:
         return np.zeros(shape)
+    if not out.flags.c_contiguous:  # the depths are written through a flat view of it
+        raise ValueError("out must be a C-contiguous array")
     out[...] = 0.0
     return out
 
@@ -124,17 +126,25 @@ def buildings_depth(
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
     out = _zeros(p.shape[:-1], out)
     t, inside, below = _work(ws, p.shape[:-1]) if buildings else (None,) * 3
+    flat = out.reshape(-1)  # a view: ``out`` is contiguous
     for b in buildings:
         (cx, cy), (w, d, _) = b.center_m, b.size_m
-        ax = np.subtract(0.5 * w, np.abs(np.subtract(x, cx, out=t), out=t), out=t)
-        np.greater(ax, 0, out=inside)
+        ax = np.abs(np.subtract(x, cx, out=t), out=t)
+        np.less(ax, 0.5 * w, out=inside)  # 0.5·w − |x − cx| > 0
         inside &= np.less(z, b.roof_m, out=below)
-        if not inside.any():
+        idx = np.flatnonzero(inside)  # one pass over the mask, then the few points inside
+        if not idx.size:
             continue
-        ay = 0.5 * d - np.abs(y[inside] - cy)
-        depth = np.minimum(np.minimum(ax[inside], ay), b.roof_m - z[inside])
-        out[inside] = np.maximum(out[inside], depth)
+        zi = _at(z, idx)
+        ay = 0.5 * d - np.abs(_at(y, idx) - cy)
+        depth = np.minimum(np.minimum(0.5 * w - _at(ax, idx), ay), b.roof_m - zi)
+        flat[idx] = np.maximum(flat[idx], depth)
     return out
+
+
+def _at(a: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """The elements of ``a`` at flat (C-order) indices ``idx``."""
+    return a.reshape(-1)[idx]
 
 
 def box_table(buildings: Sequence[Building]) -> tuple[BoxRow, ...]:
@@ -214,15 +224,17 @@ def no_fly_depth(zones: Sequence[NoFlyZone], xyz: np.ndarray, out=None, ws=None)
     x, y, z = p[..., 0], p[..., 1], p[..., 2]
     out = _zeros(p.shape[:-1], out)
     t, near, m = _work(ws, p.shape[:-1]) if zones else (None,) * 3
+    flat = out.reshape(-1)  # a view: ``out`` is contiguous
     for zone in zones:
         cx, cy = zone.center_m
         r = zone.radius_m
         np.less(np.abs(np.subtract(x, cx, out=t), out=t), r, out=near)
         near &= np.less(np.abs(np.subtract(y, cy, out=t), out=t), r, out=m)
         near &= np.less(z, zone.top_m, out=m)
-        if not near.any():
+        idx = np.flatnonzero(near)
+        if not idx.size:
             continue
-        xn, yn, zn = x[near], y[near], z[near]
+        xn, yn, zn = _at(x, idx), _at(y, idx), _at(z, idx)
         dh = np.hypot(xn - cx, yn - cy)
         if zone.shape == "cone":
             frac = np.clip((zn - zone.base_m) / (zone.top_m - zone.base_m), 0.0, 1.0)
@@ -231,7 +243,7 @@ def no_fly_depth(zones: Sequence[NoFlyZone], xyz: np.ndarray, out=None, ws=None)
             depth = r - dh
         if math.isfinite(zone.top_m):
             np.minimum(depth, zone.top_m - zn, out=depth)
-        out[near] = np.maximum(out[near], depth)
+        flat[idx] = np.maximum(flat[idx], depth)
     return out
 
 
