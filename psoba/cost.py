@@ -271,15 +271,24 @@ class CostModel:
         shape = pts.shape[:-1]
         dist = geo.threat_distances(sc.threats, pts, ws)
         depth = ws.get("depth", (5, *shape))
-        req = sc.airspace.min_clearance_m
+        req = d_min = sc.airspace.min_clearance_m
         if spacing_m is not None:
-            ground, slope = sc.terrain.height_and_slope(pts, ws)
+            ground, gx, gy = sc.terrain.height_and_gradient(pts, ws)
+            h = np.subtract(pts[..., 2], ground, out=ws.get("clearance", shape))
             t = np.multiply(spacing_m, 0.5, out=ws.get("req", shape))
+            # the slope only where it can matter: elsewhere h ≥ d_min + ½·Δs·(any slope), and
+            # the depth is 0 whatever the slope (0 in its place gives the same 0)
+            need = ws.get("thr_t", shape)
+            np.add(np.multiply(t, sc.terrain.slope_bound, out=need), d_min, out=need)
+            need = np.less(h, need, out=ws.get("need", shape, np.bool_))
+            slope = ws.get("slope", shape)
+            slope[...] = 0.0
+            np.hypot(gx, gy, out=slope, where=need)  # as height_and_slope, where needed
             np.multiply(t, slope, out=t)
             req = np.add(t, req, out=t)
         else:
             ground = sc.terrain.height(pts)
-        h = np.subtract(pts[..., 2], ground, out=ws.get("clearance", shape))
+            h = np.subtract(pts[..., 2], ground, out=ws.get("clearance", shape))
         np.maximum(np.subtract(req, h, out=depth[0]), 0.0, out=depth[0])
         np.maximum(np.subtract(h, sc.airspace.ceiling_agl_m, out=depth[1]), 0.0, out=depth[1])
         grown = getattr(obs, "grown", obs)  # psoba.constraints.Obstacles, or the scene

@@ -112,9 +112,10 @@ def chord_excess(
             np.multiply(hh, tan2, out=t[:, : z.shape[1]]),
             out=ws.get("man_b", z.shape, np.bool_),
         )
-        if steep.any():
-            theta = np.arctan2(np.abs(z[steep]), np.sqrt(hh[steep]))
-            rows = np.flatnonzero(steep) // steep.shape[1]
+        idx = np.flatnonzero(steep)  # one pass over the mask; then only the steep chords
+        if idx.size:
+            rows, cols = np.divmod(idx, steep.shape[1])
+            theta = np.arctan2(np.abs(z[rows, cols]), np.sqrt(hh[rows, cols]))
             excess += np.bincount(rows, (theta - theta_max) / theta_max, pop)
     if pr.max_turn_deg < 180 and dx.shape[1] > r:
         st = max(1, r // 4)  # a turn every quarter span: it changes slowly along the curve
@@ -129,11 +130,13 @@ def chord_excess(
             np.multiply(q, math.cos(phi_max), out=q),
             out=ws.get("man_s", dot.shape, np.bool_),
         )
-        if sharp.any():
-            cross = np.multiply(dx[:, a], dy[:, b], out=q)  # on every pair, then picked
-            np.subtract(cross, np.multiply(dy[:, a], dx[:, b], out=t[:, : q.shape[1]]), out=q)
-            phi = np.arctan2(np.abs(cross[sharp]), dot[sharp])
-            rows = np.flatnonzero(sharp) // sharp.shape[1]
+        idx = np.flatnonzero(sharp)
+        if idx.size:  # the cross products of the sharp pairs only
+            rows, cols = np.divmod(idx, sharp.shape[1])
+            ca = cols * st  # the pair's chords: columns ca and ca + r
+            cb = ca + r
+            cross = dx[rows, ca] * dy[rows, cb] - dy[rows, ca] * dx[rows, cb]
+            phi = np.arctan2(np.abs(cross), dot[rows, cols])
             excess += st * np.bincount(rows, (phi - phi_max) / phi_max, pop)
     seg = v[:, :, k_seg:]
     lengths = np.sqrt(np.sum(seg * seg, axis=0))

@@ -45,6 +45,7 @@ class Terrain:
     filled_cells: int = 0
     _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
     _coef: np.ndarray = field(init=False, repr=False)
+    slope_bound: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         h = np.array(self.heights_m, dtype=np.float64)
@@ -86,6 +87,12 @@ class Terrain:
         ).reshape(-1, 4)
         coef.setflags(write=False)
         object.__setattr__(self, "_coef", coef)
+        # |∂H/∂x| ≤ (|c1| + |c3|)/dx and |∂H/∂y| ≤ (|c2| + |c3|)/dy in every cell: a bound of
+        # the slope anywhere, 1 % above the largest (far above the rounding of what
+        # height_and_slope computes)
+        a = np.abs(coef)
+        gx, gy = (a[:, 1] + a[:, 3]) / self.dx_m, (a[:, 2] + a[:, 3]) / self.dy_m
+        object.__setattr__(self, "slope_bound", 1.01 * float(np.sqrt(gx * gx + gy * gy).max()))
 
     # ------------------------------------------------------------------ extent
     @property
@@ -154,7 +161,16 @@ class Terrain:
         With H = c0 + tx·c1 + ty·c2 + tx·ty·c3 in the cell: ∂H/∂x = (c1 + ty·c3)/dx and
         ∂H/∂y = (c2 + tx·c3)/dy, the same derivatives as :meth:`gradient`. ``ws``: where the
         work arrays and the two results are kept (psoba.workspace; fresh arrays by default).
+        The slope is never above ``slope_bound``.
         """
+        h, gx, gy = self.height_and_gradient(xy, ws)
+        return h, np.hypot(gx, gy, out=ws.get("ter_slope", h.shape))
+
+    def height_and_gradient(
+        self, xy: np.ndarray, ws: Workspace = FRESH
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Height, ∂H/∂x and ∂H/∂y at points (..., ≥2): :meth:`height_and_slope` before the
+        slope's square root (|∇H| = hypot(∂H/∂x, ∂H/∂y)), all three work arrays of ``ws``."""
         p = np.asarray(xy, dtype=np.float64)
         shape = p.shape[:-1]
         ny, nx = self.shape
@@ -165,8 +181,11 @@ class Terrain:
             (ty, j, 1, self.y0_m, self.dy_m, ny),
         ):
             # f = clip((p − o)/d, 0, n − 1), k = min(int(f), n − 2), f −= k: as _cell
-            np.subtract(p[..., q], o, out=f)
-            np.divide(f, d, out=f)
+            if o:
+                np.subtract(p[..., q], o, out=f)
+                np.divide(f, d, out=f)
+            else:  # p − 0 is p, bit for bit
+                np.divide(p[..., q], d, out=f)
             np.maximum(f, 0.0, out=f)
             np.minimum(f, n - 1.0, out=f)
             np.copyto(k, f, casting="unsafe")  # truncation, as astype
@@ -186,7 +205,7 @@ class Terrain:
         np.add(c2, tx, out=tx)
         np.divide(tx, self.dy_m, out=tx)
         np.divide(a, self.dx_m, out=a)
-        return h, np.hypot(a, tx, out=ws.get("ter_slope", shape))
+        return h, a, tx
 
     def clearance(self, xyz: np.ndarray) -> np.ndarray:
         """Height above the terrain (metres, negative underground) of points (..., 3): (...)."""
