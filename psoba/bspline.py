@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import BSpline
 
+from .workspace import FRESH, Workspace
+
 
 def clamped_knots(n_ctrl: int, degree: int) -> np.ndarray:
     """Clamped uniform knot vector on [0, 1] for ``n_ctrl`` control points."""
@@ -137,3 +139,19 @@ def curve_kinematics(
         "s": s,
         "curvature": curvature,
     }
+
+
+def sample_weights(
+    seg: np.ndarray, seg_h: np.ndarray, ws: Workspace = FRESH
+) -> tuple[np.ndarray, np.ndarray]:
+    """From chord lengths (pop, S−1), 3-D and horizontal: each sample's spacing (the longer
+    of its two chords, horizontally: the terrain rises with horizontal distance) and its share
+    w_j of the arc length (half of each chord; 0 at the fixed end points), (pop, S) each."""
+    shape = (*seg.shape[:-1], seg.shape[-1] + 1)
+    spacing = ws.get("spacing", shape)
+    np.maximum(seg_h[..., :-1], seg_h[..., 1:], out=spacing[..., 1:-1])
+    spacing[..., 0], spacing[..., -1] = seg_h[..., 0], seg_h[..., -1]
+    w = ws.get("w", shape)
+    w[..., 0] = w[..., -1] = 0.0
+    np.add(seg[..., :-1], seg[..., 1:], out=w[..., 1:-1])
+    return spacing, np.multiply(w, 0.5, out=w)

@@ -46,7 +46,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import geometry as geo
-from .bspline import SplineBasis
+from .bspline import SplineBasis, sample_weights
 from .constraints import Obstacles
 from .errors import InputError, is_whole, require_numbers
 from .manoeuvre import (  # the angles of Eqs. 5–7 live there; re-exported for callers of cost
@@ -271,19 +271,10 @@ class CostModel:
         shape = pts.shape[:-1]
         dist = geo.threat_distances(sc.threats, pts, ws)
         depth = ws.get("depth", (5, *shape))
-        req = d_min = sc.airspace.min_clearance_m
-        if spacing_m is not None:
-            ground, gx, gy = sc.terrain.height_and_gradient(pts, ws)
-            h = np.subtract(pts[..., 2], ground, out=ws.get("clearance", shape))
+        req = sc.airspace.min_clearance_m
+        if spacing_m is not None:  # the slope where ½·spacing·slope + d_min can exceed h
             t = np.multiply(spacing_m, 0.5, out=ws.get("req", shape))
-            # the slope only where it can matter: elsewhere h ≥ d_min + ½·Δs·(any slope), and
-            # the depth is 0 whatever the slope (0 in its place gives the same 0)
-            need = ws.get("thr_t", shape)
-            np.add(np.multiply(t, sc.terrain.slope_bound, out=need), d_min, out=need)
-            need = np.less(h, need, out=ws.get("need", shape, np.bool_))
-            slope = ws.get("slope", shape)
-            slope[...] = 0.0
-            np.hypot(gx, gy, out=slope, where=need)  # as height_and_slope, where needed
+            ground, h, slope = sc.terrain.clearance_and_slope(pts, t, req, ws)
             np.multiply(t, slope, out=t)
             req = np.add(t, req, out=t)
         else:
@@ -305,26 +296,14 @@ class CostModel:
         out.update(zip(self.HARD, depth, strict=True))
         return out
 
-    @staticmethod
-    def sample_weights(
-        seg: np.ndarray, seg_h: np.ndarray, ws: Workspace = FRESH
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """From chord lengths (pop, S−1), 3-D and horizontal: each sample's spacing (the longer
-        of its two chords, horizontally: the terrain rises with horizontal distance) and its share
-        w_j of the arc length (half of each chord; 0 at the fixed end points), (pop, S) each."""
-        shape = (*seg.shape[:-1], seg.shape[-1] + 1)
-        spacing = ws.get("spacing", shape)
-        np.maximum(seg_h[..., :-1], seg_h[..., 1:], out=spacing[..., 1:-1])
-        spacing[..., 0], spacing[..., -1] = seg_h[..., 0], seg_h[..., -1]
-        w = ws.get("w", shape)
-        w[..., 0] = w[..., -1] = 0.0
-        np.add(seg[..., :-1], seg[..., 1:], out=w[..., 1:-1])
-        return spacing, np.multiply(w, 0.5, out=w)
+    sample_weights = staticmethod(sample_weights)  # psoba.bspline
 
-    def penalties(self, pts: np.ndarray, ws: Workspace = FRESH) -> dict[str, np.ndarray]:
+    def penalties(
+        self, pts: np.ndarray, ws: Workspace = FRESH, feasible: bool = True
+    ) -> dict[str, np.ndarray]:
         """P of every hard constraint on samples (pop, S, 3): the depth integrated along the path,
-        Σ_j w_j·δ_j / (L0·ℓ), as a (5, pop) array under ``P``, with ``feasible`` (pop,) and the
-        spatial quantities of :meth:`spatial`."""
+        Σ_j w_j·δ_j / (L0·ℓ), as a (5, pop) array under ``P``, with ``feasible`` (pop,; unless
+        not asked for) and the spatial quantities of :meth:`spatial`."""
         cs = (*pts.shape[:-2], pts.shape[-2] - 1)
         p = np.moveaxis(pts, -1, 0)  # (3, pop, S): contiguous planes from :meth:`geometry`
         d = np.subtract(p[..., 1:], p[..., :-1], out=ws.get("d", (3, *cs)))
@@ -338,10 +317,10 @@ class CostModel:
         depth = sp["depth"]
         sp["P"] = np.einsum("kps,ps->kp", depth, w) / (self.L0 * self.ell)
         sp["weights"] = w
-        # feasibility: the constraints themselves on every sample, the end points included
-        low = ws.get("low", pts.shape[:-1], np.bool_)
-        np.less(sp["clearance"], self.scene.airspace.min_clearance_m - _TOL, out=low)
-        sp["feasible"] = ~low.any(axis=-1) & np.all(depth[1:].max(axis=-1) <= _TOL, axis=0)
+        if feasible:  # the constraints themselves on every sample, the end points included
+            low = ws.get("low", pts.shape[:-1], np.bool_)
+            np.less(sp["clearance"], self.scene.airspace.min_clearance_m - _TOL, out=low)
+            sp["feasible"] = ~low.any(axis=-1) & np.all(depth[1:].max(axis=-1) <= _TOL, axis=0)
         sp["chords"], sp["dz"] = seg, d[2]
         return sp
 
@@ -366,21 +345,21 @@ class CostModel:
         return chord_excess(v.reshape(3, pop, -1), k_end, k_seg, pr, r, c, ws)
 
     # ------------------------------------------------------------ the terms
-    def terms(self, paths: np.ndarray, violation: bool = False) -> dict[str, np.ndarray]:
-        """Each named term (pop,) for node paths (pop, n+2, 3), plus ``total`` and ``feasible``;
-        with ``violation``, also the total violation (:meth:`evaluate`) under ``violation``."""
+    def terms(
+        self, paths: np.ndarray, violation: bool = False, feasible: bool = True
+    ) -> dict[str, np.ndarray]:
+        """Each named term (pop,) for node paths (pop, n+2, 3), plus ``total``, ``feasible`` and
+        ``manoeuvre_ok`` (unless ``feasible`` is False: the cost alone needs neither); with
+        ``violation``, also the total violation (:meth:`evaluate`) under ``violation``."""
         paths = np.asarray(paths, dtype=np.float64)
         single = paths.ndim == 2
         paths = np.atleast_3d(paths) if not single else paths[None]
-        pr = self.params
+        pr, ws = self.params, self._work.get()  # work arrays: none of them is returned
         M = pr.penalty
-        ws = self._work.get()  # work arrays: nothing returned below is one of them
-        sp = self.penalties(self.geometry(paths, ws), ws)
-        dz = sp["dz"]
-        climb = np.maximum(dz, 0.0, out=ws.get("climb", dz.shape)).sum(-1)
+        sp = self.penalties(self.geometry(paths, ws), ws, feasible)
+        climb = np.maximum(sp["dz"], 0.0, out=ws.get("climb", sp["dz"].shape)).sum(-1)
         fuel = (sp["chords"].sum(-1) + pr.climb_factor * climb) / self.L0
-        P = sp["P"]
-        c = sp["clearance"]
+        P, c = sp["P"], sp["clearance"]
         above = np.maximum(c, 0.0, out=ws.get("above", c.shape)).mean(axis=-1)
         altitude = above / self.h_ref + M * (P[0] + P[1])
         collision = M * (P[2] + P[3] + P[4])
@@ -398,14 +377,15 @@ class CostModel:
         out["total"] = (
             w.fuel * fuel + w.altitude * altitude + w.collision * collision + w.manoeuvre * man
         )
-        out["feasible"] = sp["feasible"]
-        out["manoeuvre_ok"] = man <= 0.0
+        if feasible:
+            out["feasible"], out["manoeuvre_ok"] = sp["feasible"], man <= 0.0
         if violation:  # the depths over the tolerance, the terrain's against d_min itself
             depth = sp["depth"]
             low = np.subtract(self.scene.airspace.min_clearance_m, c, out=ws.get("above", c.shape))
             np.maximum(low, 0.0, out=low)
             counted = ws.get("counted", depth.shape)  # the depths over _TOL, else 0
-            mask = np.greater(depth, _TOL, out=ws.get("mask", depth.shape, np.bool_))
+            mask = ws.get("mask", depth.shape, np.bool_)
+            np.greater(depth[1:], _TOL, out=mask[1:])
             np.greater(low, _TOL, out=mask[0])
             counted[...] = 0.0
             np.copyto(counted[1:], depth[1:], where=mask[1:])
@@ -418,13 +398,13 @@ class CostModel:
 
     def __call__(self, paths: np.ndarray) -> np.ndarray:
         """The total cost (pop,) of node paths (pop, n+2, 3)."""
-        return self.terms(paths)["total"]
+        return self.terms(paths, feasible=False)["total"]
 
     def evaluate(self, paths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(cost, total violation), each (pop,), of node paths (pop, n+2, 3) in one evaluation:
         the penalties' measures without M and λ, Σ_k P(δ_k) (depths over 10⁻⁶ m, the terrain's
         below d_min itself; obstacles grown by ``obstacle_margin_m``) + J_man/λ."""
-        t = self.terms(paths, violation=True)
+        t = self.terms(paths, violation=True, feasible=False)
         return t["total"], t["violation"]
 
     # ------------------------------------------------------------ reporting

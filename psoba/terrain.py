@@ -166,6 +166,22 @@ class Terrain:
         h, gx, gy = self.height_and_gradient(xy, ws)
         return h, np.hypot(gx, gy, out=ws.get("ter_slope", h.shape))
 
+    def clearance_and_slope(
+        self, xyz: np.ndarray, reach: np.ndarray, base: float, ws: Workspace = FRESH
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Height, clearance h (the points' z less the height) and slope at points (..., 3),
+        the slope only where a clearance of base + reach·slope could be above h (reach ≥ 0, of
+        the points' shape), 0 elsewhere: there base + reach·(any slope) stays below h, so such
+        a clearance is met with the slope or with 0 in its place (``slope_bound``). The
+        clearance is a work array of ``ws`` named ``clearance``."""
+        ground, gx, gy = self.height_and_gradient(xyz, ws)
+        h = np.subtract(xyz[..., 2], ground, out=ws.get("clearance", ground.shape))
+        bound = np.multiply(reach, self.slope_bound, out=ws.get("ter_bound", h.shape))
+        need = np.less(h, np.add(bound, base, out=bound), out=ws.get("ter_need", h.shape, bool))
+        slope = ws.get("ter_slope", h.shape)
+        slope[...] = 0.0
+        return ground, h, np.hypot(gx, gy, out=slope, where=need)  # as height_and_slope
+
     def height_and_gradient(
         self, xy: np.ndarray, ws: Workspace = FRESH
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
