@@ -137,18 +137,13 @@ class Encoding:
             )
         x = np.clip(x, 0.0, 1.0)
         off = self.lat_lo + x[:, 0::2] * (self.lat_hi - self.lat_lo)  # (pop, n)
-        z = self.z_lo + x[:, 1::2] * (self.z_hi - self.z_lo)
-        xy = self.base[None] + off[..., None] * self.lateral  # (pop, n, 2)
-        inner = np.concatenate([xy, z[..., None]], axis=-1)
-        pop = x.shape[0]
-        paths = np.concatenate(
-            [
-                np.broadcast_to(self.start, (pop, 1, 3)),
-                inner,
-                np.broadcast_to(self.goal, (pop, 1, 3)),
-            ],
-            axis=1,
-        )
+        paths = np.empty((x.shape[0], self.n_nodes + 2, 3))
+        paths[:, 0], paths[:, -1] = self.start, self.goal
+        inner = paths[:, 1:-1]
+        xy = np.multiply(off[..., None], self.lateral, out=inner[..., :2])  # (pop, n, 2)
+        np.add(self.base[None], xy, out=xy)
+        np.multiply(x[:, 1::2], self.z_hi - self.z_lo, out=inner[..., 2])
+        np.add(self.z_lo, inner[..., 2], out=inner[..., 2])
         return paths[0] if single else paths
 
     def encode(self, paths: np.ndarray) -> np.ndarray:
