@@ -45,6 +45,7 @@ class Terrain:
     filled_cells: int = 0
     _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
     _coef: np.ndarray = field(init=False, repr=False)
+    _coef_planes: np.ndarray = field(init=False, repr=False)
     slope_bound: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -87,6 +88,9 @@ class Terrain:
         ).reshape(-1, 4)
         coef.setflags(write=False)
         object.__setattr__(self, "_coef", coef)
+        planes = np.ascontiguousarray(coef.T)  # (4, cells): each coefficient gathered apart
+        planes.setflags(write=False)
+        object.__setattr__(self, "_coef_planes", planes)
         # |∂H/∂x| ≤ (|c1| + |c3|)/dx and |∂H/∂y| ≤ (|c2| + |c3|)/dy in every cell: a bound of
         # the slope anywhere, 1 % above the largest (far above the rounding of what
         # height_and_slope computes)
@@ -209,8 +213,10 @@ class Terrain:
             np.subtract(f, k, out=f)
         np.multiply(j, nx - 1, out=j)
         np.add(j, i, out=j)
-        c = np.take(self._coef, j, axis=0, out=ws.get("ter_c", (*shape, 4)))
-        c0, c1, c2, c3 = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+        # each coefficient gathered into a contiguous array (the cells are in range: no checks)
+        c0, c1, c2, c3 = c = ws.get("ter_c", (4, *shape))
+        for k in range(4):
+            np.take(self._coef_planes[k], j, out=c[k], mode="clip")
         a = np.multiply(ty, c3, out=ws.get("ter_a", shape))
         np.add(c1, a, out=a)  # ∂H/∂tx, shared by the height and the slope
         h = np.multiply(tx, a, out=ws.get("ter_h", shape))
