@@ -180,7 +180,8 @@ class Terrain:
         clearance is a work array of ``ws`` named ``clearance``."""
         ground, gx, gy = self.height_and_gradient(xyz, ws)
         h = np.subtract(xyz[..., 2], ground, out=ws.get("clearance", ground.shape))
-        bound = np.multiply(reach, self.slope_bound, out=ws.get("ter_bound", h.shape))
+        # ter_ty is free again: height_and_gradient is done with it
+        bound = np.multiply(reach, self.slope_bound, out=ws.get("ter_ty", h.shape))
         need = np.less(h, np.add(bound, base, out=bound), out=ws.get("ter_need", h.shape, bool))
         slope = ws.get("ter_slope", h.shape)
         slope[...] = 0.0
