@@ -50,14 +50,14 @@ OBSTACLE_MARGIN_M = 1.0
 
 
 def working_memory(n_nodes: int, pop: int, curve_samples: int, threats: int = 0) -> float:
-    """Bytes a plan allocates at most: 52 float64 per cost sample of every path of the
+    """Bytes a plan allocates at most: 55 float64 per cost sample of every path of the
     population (``COST_SAMPLES_MAX`` samples at most) and 2 more per threat source, the
     (n + 2)² identity and Greville bases, the four samples × (n + 2) basis matrices of the
     cost's and the output curve, and the optimiser's pop × 2n state. Measured with tracemalloc
     at 2000 samples, a plan takes 85–95 % of it (2 and 22 threats, population 100 and 1000)."""
     c = n_nodes + 2
     return 8.0 * (
-        (52 + 2 * threats) * pop * COST_SAMPLES_MAX
+        (55 + 2 * threats) * pop * COST_SAMPLES_MAX
         + 3 * c * c
         + 4 * (COST_SAMPLES_MAX + curve_samples) * c
         + 40 * pop * n_nodes
