@@ -309,3 +309,12 @@ def test_first_box_hit_on_a_scene():
     east = x + b.size_m[0] / 2 + 0.5
     assert g.first_box_hit(table, east, y, b.roof_m - 1.0) == -1
     assert g.first_box_hit(table, east, y, b.roof_m - 1.0, margin=1.0) == 1
+
+
+def test_depths_refuse_an_output_they_cannot_write_through():
+    from psoba.geometry import buildings_depth
+
+    sc = load_scene("paper")
+    pts = np.zeros((4, 3))
+    with pytest.raises(ValueError, match="C-contiguous"):
+        buildings_depth(sc.buildings, pts, out=np.zeros((4, 2))[:, 0])

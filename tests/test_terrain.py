@@ -115,3 +115,22 @@ def test_height_and_slope_agree_with_height_and_gradient():
     g = t.gradient(pts)
     np.testing.assert_allclose(h, t.height(pts), atol=1e-12)
     np.testing.assert_allclose(s, np.hypot(g[:, 0], g[:, 1]), atol=1e-12)
+
+
+def test_slope_bound_holds_and_the_needed_slopes_are_the_slopes():
+    rng = np.random.default_rng(4)
+    t = Terrain(rng.uniform(0, 80, (6, 8)), dx_m=2.0, dy_m=3.0, x0_m=5.0)
+    xyz = np.column_stack([rng.uniform(0, 25, 2000), rng.uniform(-3, 18, 2000), np.zeros(2000)])
+    h, s = t.height_and_slope(xyz)
+    assert s.max() <= t.slope_bound and s.max() > 0.3 * t.slope_bound
+    xyz[:, 2] = h + rng.uniform(-1, 30, len(h))
+    reach = rng.uniform(0, 2, len(h))
+    ground, clear, slope = t.clearance_and_slope(xyz, reach, 0.5)
+    np.testing.assert_array_equal(ground, h)
+    np.testing.assert_array_equal(clear, xyz[:, 2] - h)
+    need = clear < 0.5 + reach * t.slope_bound
+    assert 0 < need.sum() < len(need)
+    np.testing.assert_array_equal(slope[need], s[need])
+    assert not slope[~need].any()
+    # where the slope was not taken, the clearance asked for is met whatever the slope
+    assert np.all(0.5 + reach[~need] * s[~need] <= clear[~need])
