@@ -45,6 +45,8 @@ class Terrain:
     filled_cells: int = 0
     _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
     _coef: np.ndarray = field(init=False, repr=False)
+    _coef_planes: np.ndarray = field(init=False, repr=False)
+    slope_bound: float = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         h = np.array(self.heights_m, dtype=np.float64)
@@ -86,6 +88,15 @@ class Terrain:
         ).reshape(-1, 4)
         coef.setflags(write=False)
         object.__setattr__(self, "_coef", coef)
+        planes = np.ascontiguousarray(coef.T)  # (4, cells): each coefficient gathered apart
+        planes.setflags(write=False)
+        object.__setattr__(self, "_coef_planes", planes)
+        # |∂H/∂x| ≤ (|c1| + |c3|)/dx and |∂H/∂y| ≤ (|c2| + |c3|)/dy in every cell: a bound of
+        # the slope anywhere, 1 % above the largest (far above the rounding of what
+        # height_and_slope computes)
+        a = np.abs(coef)
+        gx, gy = (a[:, 1] + a[:, 3]) / self.dx_m, (a[:, 2] + a[:, 3]) / self.dy_m
+        object.__setattr__(self, "slope_bound", 1.01 * float(np.sqrt(gx * gx + gy * gy).max()))
 
     # ------------------------------------------------------------------ extent
     @property
@@ -154,7 +165,33 @@ class Terrain:
         With H = c0 + tx·c1 + ty·c2 + tx·ty·c3 in the cell: ∂H/∂x = (c1 + ty·c3)/dx and
         ∂H/∂y = (c2 + tx·c3)/dy, the same derivatives as :meth:`gradient`. ``ws``: where the
         work arrays and the two results are kept (psoba.workspace; fresh arrays by default).
+        The slope is never above ``slope_bound``.
         """
+        h, gx, gy = self.height_and_gradient(xy, ws)
+        return h, np.hypot(gx, gy, out=ws.get("ter_slope", h.shape))
+
+    def clearance_and_slope(
+        self, xyz: np.ndarray, reach: np.ndarray, base: float, ws: Workspace = FRESH
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Height, clearance h (the points' z less the height) and slope at points (..., 3),
+        the slope only where a clearance of base + reach·slope could be above h (reach ≥ 0, of
+        the points' shape), 0 elsewhere: there base + reach·(any slope) stays below h, so such
+        a clearance is met with the slope or with 0 in its place (``slope_bound``). The
+        clearance is a work array of ``ws`` named ``clearance``."""
+        ground, gx, gy = self.height_and_gradient(xyz, ws)
+        h = np.subtract(xyz[..., 2], ground, out=ws.get("clearance", ground.shape))
+        # ter_ty is free again: height_and_gradient is done with it
+        bound = np.multiply(reach, self.slope_bound, out=ws.get("ter_ty", h.shape))
+        need = np.less(h, np.add(bound, base, out=bound), out=ws.get("ter_need", h.shape, bool))
+        slope = ws.get("ter_slope", h.shape)
+        slope[...] = 0.0
+        return ground, h, np.hypot(gx, gy, out=slope, where=need)  # as height_and_slope
+
+    def height_and_gradient(
+        self, xy: np.ndarray, ws: Workspace = FRESH
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Height, ∂H/∂x and ∂H/∂y at points (..., ≥2): :meth:`height_and_slope` before the
+        slope's square root (|∇H| = hypot(∂H/∂x, ∂H/∂y)), all three work arrays of ``ws``."""
         p = np.asarray(xy, dtype=np.float64)
         shape = p.shape[:-1]
         ny, nx = self.shape
@@ -165,8 +202,11 @@ class Terrain:
             (ty, j, 1, self.y0_m, self.dy_m, ny),
         ):
             # f = clip((p − o)/d, 0, n − 1), k = min(int(f), n − 2), f −= k: as _cell
-            np.subtract(p[..., q], o, out=f)
-            np.divide(f, d, out=f)
+            if o:
+                np.subtract(p[..., q], o, out=f)
+                np.divide(f, d, out=f)
+            else:  # p − 0 is p, bit for bit
+                np.divide(p[..., q], d, out=f)
             np.maximum(f, 0.0, out=f)
             np.minimum(f, n - 1.0, out=f)
             np.copyto(k, f, casting="unsafe")  # truncation, as astype
@@ -174,8 +214,10 @@ class Terrain:
             np.subtract(f, k, out=f)
         np.multiply(j, nx - 1, out=j)
         np.add(j, i, out=j)
-        c = np.take(self._coef, j, axis=0, out=ws.get("ter_c", (*shape, 4)))
-        c0, c1, c2, c3 = c[..., 0], c[..., 1], c[..., 2], c[..., 3]
+        # each coefficient gathered into a contiguous array (the cells are in range: no checks)
+        c0, c1, c2, c3 = c = ws.get("ter_c", (4, *shape))
+        for k in range(4):
+            np.take(self._coef_planes[k], j, out=c[k], mode="clip")
         a = np.multiply(ty, c3, out=ws.get("ter_a", shape))
         np.add(c1, a, out=a)  # ∂H/∂tx, shared by the height and the slope
         h = np.multiply(tx, a, out=ws.get("ter_h", shape))
@@ -186,7 +228,7 @@ class Terrain:
         np.add(c2, tx, out=tx)
         np.divide(tx, self.dy_m, out=tx)
         np.divide(a, self.dx_m, out=a)
-        return h, np.hypot(a, tx, out=ws.get("ter_slope", shape))
+        return h, a, tx
 
     def clearance(self, xyz: np.ndarray) -> np.ndarray:
         """Height above the terrain (metres, negative underground) of points (..., 3): (...)."""
