@@ -44,6 +44,7 @@ STAGES = (
     ("imports", None, None),
     ("scene", "psoba.scene", "load_scene"),
     ("planning", "validation.pipeline", "plan"),
+    ("planning", "validation.replan", "plan"),  # the plans of every attempt (``--replan``)
     ("flight", "validation.pipeline", "fly"),
     ("checks", "validation.pipeline", "flight_checks"),
     ("recording", "validation.recording", "write_recording"),
