@@ -42,7 +42,7 @@ NumPy costs about a microsecond a call, so the calls are few and allocate nothin
   batch Kalman update exactly, without a matrix inverse. Each scalar update is P·h (a sum
   of P's rows for a Jacobian row of ones, else one product with a dense work row), the gain, and P ← P − (P·h)(P·h)ᵀ/s as one BLAS rank-one
   update in place (``dger`` of u = P·h/√s with itself, which keeps a symmetric P symmetric
-  bit for bit). This is the standard form, not Joseph's: with the optimal gain the two are the
+  bit for bit; the prediction's two products do not, so P is set to (P + Pᵀ)/2 after each). This is the standard form, not Joseph's: with the optimal gain the two are the
   same, Joseph's form guards against a gain that is not optimal and against the rounding of
   single precision, neither of which arises here (the filter's consistency tests hold, and
   ``tests/test_ekf.py`` checks the updates against the batch Joseph-form update to 10⁻⁹).
@@ -281,6 +281,8 @@ class Ekf:
         )  # fmt: skip
         np.dot(F, P, out=W)
         np.dot(W, self._FT, out=P)
+        np.add(P, P.T, out=W)  # the products' rounding is not symmetric: it would build up
+        np.multiply(W, 0.5, out=P)
         np.add(self._Pdiag, self._q, out=self._Pdiag)
 
     def propagated(self, dt: float, accel_enu) -> np.ndarray:

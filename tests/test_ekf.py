@@ -165,6 +165,24 @@ def test_every_update_is_the_batch_joseph_form_update(seed):
     _close(_state(ekf), ref.state())
 
 
+def test_the_covariance_stays_symmetric_over_a_long_flight():
+    """20 000 predictions (200 s at 100 Hz) with a GNSS fix every tenth and a height every
+    other: P stays symmetric to the bit (the products' rounding is not symmetric, and without
+    the symmetrisation the asymmetry grew without bound)."""
+    rng = np.random.default_rng(11)
+    ekf = _random_ekf(rng)
+    r6 = np.array([1.6, 1.6, 6.4, 0.0025, 0.0025, 0.01])
+    for k in range(20_000):
+        ekf.predict(*_deltas(rng), 0.01)
+        if k % 10 == 0:
+            ekf.gnss(ekf.p + ekf.bp + rng.normal(0.0, 1.0, 3), ekf.v + rng.normal(0.0, 0.05, 3), r6)
+        if k % 2 == 0:
+            ekf.height(ekf.p[2] + rng.normal(0.0, 0.1), 0.01)
+    P = ekf.P
+    np.testing.assert_array_equal(P, P.T)
+    assert np.all(np.linalg.eigvalsh(P) > 0.0)
+
+
 def test_a_measurement_that_is_not_finite_changes_nothing():
     ekf = _random_ekf(np.random.default_rng(3))
     before, P = _state(ekf), ekf.P.copy()
