@@ -33,6 +33,9 @@ if TYPE_CHECKING:
     from .vehicle import State
 
 
+_INNER = ("step", "_attitude", "_rates_mix")  # a subclass changing one flies in Python
+
+
 @dataclass(frozen=True)
 class Plant:
     """What the controller knows of the vehicle: ``flightsim.tuning.identify()`` of JSBSim's F450.
@@ -399,11 +402,11 @@ class Controller:
     ) -> str | None:
         """The inner loops (attitude, body rates, mixer) as a JSBSim ``<system>``
         (``flightsim.fcs``): the same discrete controller inside ``FGFDMExec.run``; None for a
-        subclass with a ``step`` of its own (its loops are flown in Python); ``gyro_sigma``: on
-        an IMU (``flightsim.fcs.fcs_system``)."""
+        subclass with its own ``step`` or inner loops (``_attitude``, ``_rates_mix``: its loops
+        are flown in Python); ``gyro_sigma``: on an IMU (``flightsim.fcs.fcs_system``)."""
         from .fcs import fcs_system
 
-        if type(self).step is not Controller.step:
+        if any(getattr(type(self), m) is not getattr(Controller, m) for m in _INNER):
             return None
         return fcs_system(self, motor_volts, escs, gyro_sigma)
 

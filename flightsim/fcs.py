@@ -31,16 +31,20 @@ noise drawn by JSBSim's generator, ``<random>``) and the specific force are summ
 angle and velocity (``da-*``, ``dv-*``) that ``flightsim.nav`` reads once a filter tick; the rate
 loop flies on the sample plus the gyro bias's error (``gbe-*``), the attitude loop on the truth
 plus the estimate's error (``err-*``), both written by the navigation on each filter tick.
+JSBSim draws with C++'s ``std::normal_distribution``, whose sequence differs between standard
+libraries: the same seed gives the same flight on one platform (``FlightConfig(fcs=False)`` for
+the same bits everywhere).
 
 Diagnostics: the motor saturation of each step (``fcs/psoba/sat``, what holds the integrators on
 the next step) and its count over the flight (``sat-steps``); the integrators are held while
 ``fcs/psoba/hold`` is set (the vehicle on its gear). The motors' electrical power after each step
-is summed (``power-sum``, before the ESCs move in the next step: the figure
-``Quadcopter.motor_power_w`` reads after a step) for the pack, drawn once a tick.
+is summed (``power-sum``, before the ESCs move in the next step: ``Quadcopter.motor_power_w``
+after a step) for the pack, drawn once a tick.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 import os
@@ -48,6 +52,8 @@ import re
 import shutil
 import tempfile
 from pathlib import Path
+
+from psoba.errors import InputError
 
 P = "fcs/psoba/"
 MOTORS = ("FR", "AL", "FL", "AR")
@@ -96,8 +102,7 @@ def _copy(src: str, dst: str, gain: float = 1.0) -> str:
 
 def _wrap(e: str) -> str:
     """e wrapped to (−π, π] as the controller does: atan2(sin e, cos e), only when out of it."""
-    pi = math.pi
-    inside = _op("and", _op("gt", e, _v(-pi)), _op("le", e, _v(pi)))
+    inside = _op("and", _op("gt", e, _v(-math.pi)), _op("le", e, _v(math.pi)))
     return _op("ifthen", inside, e, _op("atan2", _op("sin", e), _op("cos", e)))
 
 
@@ -294,28 +299,43 @@ def fcs_system(
 
 def model_with_fcs(root: str, model: str, system: str) -> tuple[str, str]:
     """The aircraft folder of ``model`` (under ``root``/aircraft) with ``system`` inserted
-    before its first system (or its flight control), written once into a cache folder named by
-    the content's hash; returns (aircraft path, model name) for
-    ``FGFDMExec.load_model_with_paths``."""
+    before its first system (or flight control, or at its end), written once into a cache folder
+    named by the hash of the folder's files, the system and JSBSim's version (a folder missing a
+    file is written again); returns (aircraft path, model name) for ``load_model_with_paths``.
+    InputError (one line) when the temporary folder cannot be written."""
+    import jsbsim
+
     src = Path(root) / "aircraft" / model
     text = (src / f"{model}.xml").read_text(encoding="utf-8")
-    at = min(i for i in (text.find("<system"), text.find("<flight_control")) if i >= 0)
+    marks = [i for i in (text.find("<system"), text.find("<flight_control")) if i >= 0]
+    at = min(marks) if marks else text.rindex("</fdm_config>")
     patched = text[:at] + system + "\n" + text[at:]
-    key = hashlib.sha256((str(src) + patched).encode()).hexdigest()[:16]
-    base = Path(tempfile.gettempdir()) / f"psoba-flight-fcs-{os.getuid()}" / key
-    folder = base / model
-    if not (folder / f"{model}.xml").exists():
-        work = Path(tempfile.mkdtemp(dir=base.parent if base.parent.exists() else None))
+    files = sorted(f for f in src.rglob("*") if f.is_file())
+    digest = hashlib.sha256(f"{jsbsim.__version__}\0{patched}".encode())
+    for f in files:
+        digest.update(f"\0{f.relative_to(src).as_posix()}\0".encode())
+        digest.update(f.read_bytes())
+    user = os.getuid() if hasattr(os, "getuid") else os.environ.get("USERNAME", "user")
+    base = Path(tempfile.gettempdir()) / f"psoba-flight-fcs-{user}" / digest.hexdigest()[:16]
+    if all((base / model / f.relative_to(src)).is_file() for f in files):
+        return str(base), model
+    try:
+        base.parent.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(dir=base.parent))
         try:
             shutil.copytree(src, work / model)
             (work / model / f"{model}.xml").write_text(patched, encoding="utf-8")
-            base.parent.mkdir(parents=True, exist_ok=True)
-            try:
+            if base.exists():  # a folder left incomplete: replaced whole
+                shutil.rmtree(base, ignore_errors=True)
+            with contextlib.suppress(OSError):  # another process wrote it first: the same
                 os.replace(work, base)
-            except OSError:  # another process wrote it first: the same content
-                pass
         finally:
             shutil.rmtree(work, ignore_errors=True)
+    except OSError as exc:
+        raise InputError(
+            f"cannot write the vehicle's model with its flight control system under "
+            f"{base.parent} ({exc.strerror or exc}); set TMPDIR to a writable folder"
+        ) from None
     return str(base), model
 
 

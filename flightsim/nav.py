@@ -5,26 +5,26 @@ with the inner loops in JSBSim (:meth:`Navigator.attach`, ``flightsim.fcs``), on
 
     nav = Navigator(profile, vehicle, seed)
     nav.start(state)                  # align on the vehicle at rest, ALIGN_S of sensor data
-    estimate = nav.step(state)        # every physics step: a State the controller acts on
+    estimate = nav.step(state)        # a State the controller acts on
     sigma, nees = nav.uncertainty(state)   # 1σ of position, velocity, attitude; the NEES
 
-Rates. With the loops in JSBSim the gyro's samples (white noise per step) and the specific force
-are summed there and the IMU's other errors added here once a tick (``Imu.tick``); otherwise
-the IMU (``flightsim.sensor_models``) is sampled every physics step (its true inputs over
-the step: the body rates at its start, which JSBSim turns the body at, and JSBSim's specific
-force, ``Quadcopter.specific_force``: a delta-angle and delta-velocity IMU); its
-samples are summed into delta angles and velocities over each filter period (FILTER_HZ, 100 Hz).
+Rates. The IMU is a delta-angle and delta-velocity IMU: its true inputs over each physics step
+are the body rates at the step's start (which JSBSim turns the body at) and JSBSim's specific
+force (``Quadcopter.specific_force``), summed over each filter period (FILTER_HZ, 100 Hz). With
+the loops in JSBSim the gyro's samples (white noise per step, from JSBSim's generator) and the
+specific force are summed there and the IMU's other errors added here once a tick
+(``Imu.tick``); otherwise the IMU (``flightsim.sensor_models``) is sampled here every step.
 The GNSS receiver, the barometer and the magnetometer sample the true state on filter ticks at
 their own rates; each sample carries its time of validity and is queued.
 
 Latency. The EKF (``flightsim.ekf``) runs ``delay`` filter periods behind the present, the
 GNSS latency rounded up: each tick it predicts over the oldest buffered IMU delta, then fuses the
-queued measurements valid at its own time, so a fix arrives before it is needed and is fused at
-the time it was taken. The output predictor integrates the bias-corrected IMU every physics step
-from the EKF's state; after every tick on which the EKF fused a measurement it is recomputed
-from the EKF's state by replaying the buffered deltas (at most ``delay`` of them), so the estimate
-at the present is the EKF's, carried forward exactly by the IMU. Body rates given to the
-controller: the last gyro sample less the estimated bias.
+queued measurements valid at its own time, so a fix is fused at the time it was taken. The
+output predictor integrates the bias-corrected IMU from the EKF's state (every step, or once a
+tick on the tick's sums); after a tick on which the EKF fused a measurement it is recomputed by
+replaying the buffered deltas (at most ``delay``), so the estimate at the present is the EKF's,
+carried forward by the IMU. Body rates given to the controller: the last gyro sample less the
+estimated bias (in JSBSim: the true rate, the step's white noise and the bias error of the tick).
 
 Start. Before the flight the filter is aligned on ALIGN_S of sensor data of the vehicle at rest
 at its start state (as on the ground before take-off; a start in hover is at rest too): the
@@ -113,10 +113,8 @@ class Navigator:
         self.delay = math.ceil(profile.gnss.latency_s / self.tick_dt - 1e-9)
         self.n_align = round(ALIGN_S / self.tick_dt) * self.every  # whole ticks: one ends at 0
         g = profile.gnss
-        self.r_gnss = np.array(
-            [g.pos_noise_h_m, g.pos_noise_h_m, g.pos_noise_v_m]
-            + [g.vel_noise_h_mps, g.vel_noise_h_mps, g.vel_noise_v_mps]
-        ) ** 2  # fmt: skip
+        h, v, hv, vv = g.pos_noise_h_m, g.pos_noise_v_m, g.vel_noise_h_mps, g.vel_noise_v_mps
+        self.r_gnss = np.array([h, h, v, hv, hv, vv]) ** 2
         self.noise = _noise(profile)
         plane = getattr(vehicle, "plane", None)
         self.lat = plane.lat0 if plane is not None else 45.0
@@ -126,8 +124,7 @@ class Navigator:
     # ------------------------------------------------------------------ start
     def start(self, s: State, home_z: float | None = None) -> None:
         """Align on the vehicle at rest in ``s`` (ALIGN_S of sensor data, ending at the flight's
-        start; a navigator serves one flight); ``home_z``: the start's height as the mission gives it (None: not
-        known, the height from the GNSS alone)."""
+        start; one flight a navigator); ``home_z``: the start's height (None: from the GNSS)."""
         self.home_z = home_z
         self.g = normal_gravity(self.lat, s.z)
         self.ekf = Ekf(self.noise, self.g)
@@ -150,10 +147,9 @@ class Navigator:
         self.w_prev = (0.0, 0.0, 0.0)
 
     def attach(self, fcs, s: State) -> None:
-        """Fly with the inner loops in JSBSim (``flightsim.fcs.FcsLink``, engaged): the gyro's
-        samples (its white noise drawn there, seeded from the sensor seed) and the specific
-        force summed there, the rest of the IMU's errors here per filter tick, and ``step``
-        called on filter ticks only (every ``every`` steps) from the state ``s`` at the start."""
+        """Fly with the inner loops in JSBSim (``flightsim.fcs.FcsLink``): the gyro's samples
+        (noise seeded from the sensor seed) and the specific force summed there, the IMU's other
+        errors here, ``step`` called on filter ticks only, from the state ``s`` at the start."""
         self.fcs = fcs
         fcs.seed_noise(self.noise_seed)
         dt = self.dt
@@ -162,8 +158,7 @@ class Navigator:
         self._errors(s)
 
     def _errors(self, s: State) -> None:
-        """The estimate's attitude less the truth ``s``'s, and the gyro bias of the next
-        samples less its estimate, for the inner loops."""
+        """For the inner loops: the estimate's attitude less ``s``'s, the gyro bias less its estimate."""
         roll, pitch, yaw = _euler(self.out)
         e, bg = self._pending, self._bg
         dyaw = yaw - s.yaw
@@ -201,9 +196,8 @@ class Navigator:
 
     # ------------------------------------------------------------------ every step
     def step(self, s: State) -> State:
-        """The estimate at the state ``s``'s time: the flight's step ``j`` (``s`` read after the
-        step before; the first call, at the start, takes no new sample). Attached to the flight
-        control system (``attach``): called on filter ticks only."""
+        """The estimate at the state ``s``'s time, read after the step before (the first call,
+        at the start, takes no new sample); with ``attach``, called on filter ticks only."""
         if self.fresh:  # the start: the aligned estimate
             self.fresh = False
         elif self.fcs is not None:
@@ -217,10 +211,9 @@ class Navigator:
         return State(o[0], o[1], o[2], o[3], o[4], o[5], roll, pitch, yaw, p, q, r)
 
     def step_inner(self, s: State, est: State, attitude: bool) -> None:
-        """:meth:`step` on a step between the controller's position updates: the estimate's body
-        rates (and, if ``attitude``, its attitude) written into ``est``, the rest left as it
-        was; ``s`` needs its true body rates only (no sensor but the IMU samples on such a
-        step: the flight loop's ticks keep the filter's on their first steps)."""
+        """:meth:`step` between the position updates: the body rates (and, if ``attitude``, the
+        attitude) written into ``est``; ``s`` needs its true body rates only (only the IMU
+        samples on such a step: the filter's ticks fall on the flight loop's ticks)."""
         self._advance(s, self.w_prev, self.force())
         self.w_prev = (s.p, s.q, s.r)
         est.p, est.q, est.r = self.rates

@@ -1,6 +1,7 @@
 """The sensors' errors, drawn from the figures of ``flightsim.sensors``: one seeded generator per
 sensor (``numpy.random.SeedSequence`` spawned from the sensor seed, so one sensor's draws do not
-move another's), the noise drawn in blocks, handed out one sample at a time as Python floats.
+move another's), the noise drawn in blocks, handed out one sample at a time as Python floats
+(with the inner loops in JSBSim the gyro's white noise is JSBSim's: ``Imu.tick``).
 
     imu = Imu(spec, dt, rng);      e = imu.next()          # 6 errors: gyro x y z, accel x y z
                                    b = imu.tick(n)         # over n steps: 6 biases, accel noise
@@ -96,8 +97,9 @@ class Imu:
         """The next ``n`` steps at once (a filter tick): the gyro's and the accelerometer's
         biases (6 values, held over the tick) and the sum of the accelerometer's white noise
         over its n samples (3, σ·√n); the gyro's white noise is drawn per step by the flight
-        control system (``flightsim.fcs``). The biases' processes run at the tick's step, from
-        where the per-step ones stand (the same statistics at the ticks' times)."""
+        control system (``flightsim.fcs``). The biases' processes run at the tick's step from the
+        state the per-step ones have drawn to (the end of their last block, up to 2 s on; with
+        correlation times of minutes to an hour the statistics at the ticks' times are the same)."""
         if self._tick_n != n:  # the processes at the tick's step, from their state now
             x = self.instability.x.copy()
             self.instability = GaussMarkov(*self._gm, self.dt * n, self.rng)

@@ -72,9 +72,10 @@ class FlightConfig:
         settle_s: time allowed after the reference ends to settle at the goal before the
             flight counts as completed anyway if within tolerance.
         timeout_s: simulated time allowed; None: 1.5 × the reference's duration + 30 s.
-        fcs: run the cascade's inner loops inside JSBSim (``flightsim.fcs``) where the
-            controller and the vehicle can (the cascade, a ``Quadcopter`` without ESC delay, the
-            true state); False: every loop in Python.
+        fcs: the cascade's inner loops inside JSBSim (``flightsim.fcs``) where the controller
+            and vehicle can (the cascade, a ``Quadcopter`` without ESC delay); False: in Python.
+            On sensors the gyro's noise is then JSBSim's (C++ ``<random>``): the same seed gives
+            the same flight on one platform; False for the same bits on every platform.
     """
 
     log_hz: float = 50.0
@@ -89,9 +90,7 @@ class FlightConfig:
         if self.timeout_s is not None:
             require_numbers(self, ["timeout_s"], positive=True, label="flight")
         if self.log_hz < 1:
-            raise InputError(
-                f"log rate {self.log_hz!r} Hz must be from 1 Hz to the simulation rate"
-            )
+            raise InputError(f"log rate {self.log_hz!r} Hz must be from 1 Hz to the flight's rate")
 
 
 def _seed(seed) -> int:
@@ -127,11 +126,11 @@ def fly(
     The controller acts on the state read after the previous physics step.
 
     Args:
-        seed: seeds the vehicle's random processes (JSBSim's turbulence); recorded in the log.
+        seed: seeds the vehicle's random processes (the turbulence); recorded in the log.
         progress: optional callable(sim_time_s, total_s) called about once a simulated second.
         sensors: a :class:`flightsim.sensors.SensorProfile` or a profile's name; None or
-            ``"ideal"``: the controller acts on the true state. Otherwise it acts on the
-            navigation filter's estimate from the profile's sensors (``flightsim.nav``).
+            ``"ideal"``: the controller acts on the true state, else on the navigation filter's
+            estimate from the profile's sensors (``flightsim.nav``).
         sensor_seed: seeds the sensors' noise (default: ``seed``).
     """
     config = config or FlightConfig()
@@ -161,8 +160,7 @@ def fly(
     on_ground = z0 - h0 < START_ON_GROUND_M
     if on_ground:  # the reference starts where the vehicle stands: its CG on the gear
         reference = reference.starting_at(h0 + vehicle.gear_m)
-    points = reference.points()
-    hold = reference.hold()
+    points, hold = reference.points(), reference.hold()
     (x0, y0, z0), yaw0 = points[0].pos, points[0].yaw
     controller.reset()
     # on the ground, the integrators are held until the vehicle has lifted off its gear
@@ -186,17 +184,14 @@ def fly(
     vehicle.set_turbulence(wind.turbulence, wind.turbulence_wind_mps)
     gusts = sorted(wind.gusts, key=lambda g: g.start_s)
 
-    ref_dt = reference.dt_s
-    n_ref = len(points)
-    t_end_ref = reference.duration_s
+    ref_dt, n_ref, t_end_ref = reference.dt_s, len(points), reference.duration_s
     timeout = timeout_s(t_end_ref, config)
     n_steps = math.ceil(timeout / dt)
     log_every = max(1, round(rate_hz / config.log_hz))
     nav = None if profile.ideal else Navigator(profile, vehicle, sensor_seed)
     log = LogBuffer(n_steps // log_every + 2, nav is not None)  # every logged step, and a crash's
     nlog = None if nav is None else UncertaintyLog(nav, log)  # the 1σ and NEES, in batches
-    goal = points[-1].pos
-    buildings = scene.buildings
+    goal, buildings = points[-1].pos, scene.buildings
     boxes = box_table(buildings)
     margin = vehicle.footprint.rotor_radius_m  # buildings are kept a rotor radius away
     footprints, prisms = prism_table(scene.building_prisms), scene.building_prisms.prisms

@@ -6,6 +6,7 @@ room for a libm whose sin, cos or atan2 differ in the last bit between C++ and P
 """
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +17,7 @@ from flightsim.parts import default_controller, make_vehicle
 from flightsim.sim import FlightConfig, fly
 from flightsim.trajectory import timed_reference
 from flightsim.vehicles import VEHICLES, Loadout
+from psoba.errors import InputError
 from psoba.scene import Gust, Wind, load_scene
 
 TOL_M, TOL_RAD, TOL_ESC = 1e-6, 1e-7, 1e-7
@@ -109,10 +111,26 @@ def test_the_system_is_the_controller_and_loads_with_the_model():
         assert f'name="fcs/psoba/m-{name}-sum"' in xml and len(signs) == 3
     assert repr(spec.gains.rate_p) in xml and repr(spec.limits.rate_i_max) in xml
     path, model = model_with_fcs(spec.jsbsim_root, spec.model, xml)
-    assert model_with_fcs(spec.jsbsim_root, spec.model, xml) == (path, model)  # cached
+    with pytest.MonkeyPatch.context() as mp:  # written once: a second call copies nothing
+        mp.setattr("shutil.copytree", lambda *a, **k: pytest.fail("copied again"))
+        assert model_with_fcs(spec.jsbsim_root, spec.model, xml) == (path, model)
+    ((Path(path) / model) / "Aero.xml").unlink(missing_ok=True)  # an incomplete folder
+    assert model_with_fcs(spec.jsbsim_root, spec.model, xml) == (path, model)
+    assert (Path(path) / model / f"{model}.xml").read_text(encoding="utf-8").count("psoba") > 0
     assert esc_outputs(spec.jsbsim_root, spec.model) == [
         "fcs/front-right", "fcs/aft-left", "fcs/front-left", "fcs/aft-right"
     ]  # fmt: skip
+
+
+def test_an_unwritable_temporary_folder_is_one_line(tmp_path, monkeypatch):
+    spec = VEHICLES["f450"]
+    c = Controller(spec.plant, spec.gains, spec.limits, dt=0.002)
+    xml = fcs_system(c, 14.8, esc_outputs(spec.jsbsim_root, spec.model)) + "<!-- other -->"
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    monkeypatch.setattr("tempfile.gettempdir", lambda: str(blocker / "tmp"))
+    with pytest.raises(InputError, match="set TMPDIR to a writable folder"):
+        model_with_fcs(spec.jsbsim_root, spec.model, xml)
 
 
 def test_a_subclass_with_its_own_step_flies_in_python():
@@ -120,7 +138,16 @@ def test_a_subclass_with_its_own_step_flies_in_python():
         def step(self, s, ref):
             return super().step(s, ref)
 
+    class OwnRates(Controller):
+        def _rates_mix(self, p, q, r):
+            return super()._rates_mix(p, q, r)
+
+    class OwnAttitude(Controller):
+        def _attitude(self, s, yaw_rate_ff):
+            return super()._attitude(s, yaw_rate_ff)
+
     assert Own().fcs_system() is None and Controller().fcs_system() is not None
+    assert OwnRates().fcs_system() is None and OwnAttitude().fcs_system() is None
 
 
 def test_on_sensors_the_loops_in_jsbsim_fly_as_those_in_python(write_scene):
@@ -155,5 +182,10 @@ def test_the_imu_over_a_tick_has_the_statistics_of_its_steps():
     ticks = np.array([imu.tick(5) for _ in range(20000)])
     sigma = spec.accel_noise_mps2_rthz / np.sqrt(0.002) * np.sqrt(5)
     assert np.allclose(ticks[:, 6:].std(axis=0), sigma, rtol=0.03)
-    assert np.allclose(ticks[:, :6].mean(axis=0), imu.turn_on, atol=5 * spec.accel_turn_on_mps2)
+    t = 20000 * 0.01  # the biases move from the turn-on bias by their instability and walk
+    reach = [5 * (spec.gyro_bias_instability_rad_s + spec.gyro_bias_walk_rad_s2_rthz * t**0.5)] * 3 + [
+        5 * (spec.accel_bias_instability_mps2 + spec.accel_bias_walk_mps3_rthz * t**0.5)
+    ] * 3  # fmt: skip
+    assert np.all(np.abs(ticks[:, :6] - imu.turn_on).max(axis=0) < reach)
+    assert np.all(ticks[:, :6].std(axis=0) > 0.0)  # the processes run
     assert np.abs(np.diff(ticks[:, :3], axis=0)).max() < 1e-5  # rad/s per 10 ms
