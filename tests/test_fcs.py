@@ -189,3 +189,32 @@ def test_the_imu_over_a_tick_has_the_statistics_of_its_steps():
     assert np.all(np.abs(ticks[:, :6] - imu.turn_on).max(axis=0) < reach)
     assert np.all(ticks[:, :6].std(axis=0) > 0.0)  # the processes run
     assert np.abs(np.diff(ticks[:, :3], axis=0)).max() < 1e-5  # rad/s per 10 ms
+
+
+def test_the_gyros_white_noise_drawn_in_jsbsim_has_the_data_sheets_density():
+    """The vehicle at rest on its gear, motors off: the delta angles summed in JSBSim over a
+    tick are the gyro's white noise alone, σ = density / √dt per step, σ·dt·√5 over 5 steps."""
+    import math
+
+    from flightsim.sensors import sensor_profile
+
+    scene = load_scene("paper")
+    v = make_vehicle(scene, load=Loadout(VEHICLES["m300class"]))
+    c = default_controller(v)
+    sigma = sensor_profile("standard").imu.gyro_noise_rad_s_rthz / math.sqrt(v.dt)
+    v.use_fcs(c.fcs_system(v.motor_volts, v.esc_outputs, sigma))
+    v.reset(0.0, 0.0, v.gear_m, 0.0, 0.0, 0.0, 1)
+    link = v.fcs
+    link.start(c, v.state(), True, v.pack_ratio)
+    link.nodes["u0"].set_double_value(0.0)  # motors off: the body at rest
+    link.seed_noise(7)
+    link.imu_deltas([0.0, 0.0, 0.0])
+    sums = []
+    for k in range(20_000):
+        v.fdm.run()
+        if k % 5 == 4:
+            sums.append(link.imu_deltas([0.0, 0.0, 0.0])[:3])
+    s = np.array(sums)
+    expected = sigma * v.dt * math.sqrt(5)
+    assert np.allclose(s.std(axis=0), expected, rtol=0.05)  # 4000 samples: σ's error 1.1 %
+    assert np.all(np.abs(s.mean(axis=0)) < 5 * expected / math.sqrt(len(s)))
