@@ -230,19 +230,8 @@ class Ekf:
         x = self.x
         px, py, pz, vx, vy, vz, r00, r01, r02, r10, r11, r12, r20, r21, r22 = x[:15]
         gx, gy, gz, ax, ay, az = x[15:21]
-        # Exp(Δθ/2), as exp9
         hx, hy, hz = 0.5 * (d[0] - gx * dt), 0.5 * (d[1] - gy * dt), 0.5 * (d[2] - gz * dt)
-        t2 = hx * hx + hy * hy + hz * hz
-        if t2 < 1e-3:
-            a = 1.0 - t2 / 6.0 * (1.0 - t2 / 20.0 * (1.0 - t2 / 42.0))
-            b = 0.5 - t2 / 24.0 * (1.0 - t2 / 30.0 * (1.0 - t2 / 56.0))
-        else:
-            t = math.sqrt(t2)
-            a, b = math.sin(t) / t, (1.0 - math.cos(t)) / t2
-        bxy, bxz, byz, ahx, ahy, ahz = b * hx * hy, b * hx * hz, b * hy * hz, a * hx, a * hy, a * hz
-        h00, h01, h02 = 1.0 - b * (hy * hy + hz * hz), bxy - ahz, bxz + ahy
-        h10, h11, h12 = bxy + ahz, 1.0 - b * (hx * hx + hz * hz), byz - ahx
-        h20, h21, h22 = bxz - ahy, byz + ahx, 1.0 - b * (hx * hx + hy * hy)
+        h00, h01, h02, h10, h11, h12, h20, h21, h22 = exp9(hx, hy, hz)  # Exp(Δθ/2)
         # R_mid = R·Exp(Δθ/2)
         m00 = r00 * h00 + r01 * h10 + r02 * h20
         m01 = r00 * h01 + r01 * h11 + r02 * h21
