@@ -145,9 +145,9 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3, help="replays of each kind (the least kept)")
     args = ap.parse_args()
 
-    from flightsim.frames import TangentPlane
+    from flight_speed import bare_model  # the same bare side as the flight's benchmark
+
     from flightsim.trajectory import timed_reference
-    from flightsim.vehicle import Quadcopter
     from flightsim.vehicles import Loadout
     from psoba.planner import plan
     from psoba.scene import load_scene
@@ -158,19 +158,7 @@ def main() -> None:
     ref = timed_reference(plan(scene, "psoba", rng=1).curve)
     for name in [args.vehicle] if args.vehicle else list(VEHICLES):
         load = Loadout(VEHICLES[name])
-        q = Quadcopter(TangentPlane(36.5, -84.0), load=load)
-        u = load.plant.hover_throttle
-        q.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
-        q.set_turbulence(0, 0.0)
-        q.set_motors((u, u, u, u))
-        run = q.fdm.run
-
-        def bare_step(run=run) -> float:
-            t = time.process_time()
-            for _ in range(args.bare_steps):
-                run()
-            return (time.process_time() - t) / args.bare_steps
-
+        q, bare_step = bare_model(load, args.bare_steps)
         nav0, events, steps = record(scene, ref, load, args.sensors)
         n_tick = sum(1 for e in events if e[0] == 0)
         n_log = len(events) - n_tick

@@ -31,6 +31,30 @@ import argparse
 import time
 
 
+def bare_model(load, steps: int):
+    """The bare side: ``load``'s vehicle model alone (the shipped model, without our flight
+    control system) at its rate, hovering on fixed motor commands, and a timer of its steps:
+    (the ``Quadcopter``, a callable giving the CPU time of one ``FGFDMExec.run()``, over
+    ``steps`` of them)."""
+    from flightsim.frames import TangentPlane
+    from flightsim.vehicle import Quadcopter
+
+    q = Quadcopter(TangentPlane(36.5, -84.0), load=load)  # at the vehicle's rate
+    u = load.plant.hover_throttle
+    q.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
+    q.set_turbulence(0, 0.0)
+    q.set_motors((u, u, u, u))
+    run = q.fdm.run
+
+    def bare_step() -> float:
+        t = time.process_time()
+        for _ in range(steps):
+            run()
+        return (time.process_time() - t) / steps
+
+    return q, bare_step
+
+
 def main() -> None:
     from flightsim.vehicles import VEHICLES
 
@@ -51,10 +75,8 @@ def main() -> None:
     )
     args = ap.parse_args()
 
-    from flightsim.frames import TangentPlane
     from flightsim.sim import FlightConfig, fly_scene
     from flightsim.trajectory import timed_reference
-    from flightsim.vehicle import Quadcopter
     from flightsim.vehicles import Loadout
     from psoba.planner import plan
     from psoba.scene import Wind, load_scene
@@ -64,19 +86,7 @@ def main() -> None:
     ref = timed_reference(p.curve)
     for name in [args.vehicle] if args.vehicle else list(VEHICLES):
         load = Loadout(VEHICLES[name])
-        q = Quadcopter(TangentPlane(36.5, -84.0), load=load)  # at the vehicle's rate
-        u = load.plant.hover_throttle
-        q.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
-        q.set_turbulence(0, 0.0)
-        q.set_motors((u, u, u, u))
-        run = q.fdm.run
-
-        def bare_step(run=run) -> float:
-            t = time.process_time()
-            for _ in range(args.bare_steps):
-                run()
-            return (time.process_time() - t) / args.bare_steps
-
+        q, bare_step = bare_model(load, args.bare_steps)
         before = bare_step()
         t = time.process_time()
         config = FlightConfig(fcs=args.loops == "jsbsim")

@@ -120,8 +120,11 @@ _A_VARYING = _flat(
 )  # fmt: skip
 
 
-def _slot(i: int, n: int, shape=None) -> property:
-    """A part of the nominal state ``Ekf.x`` read as an array (a copy) and set from one."""
+def _slot(i: int, n: int | None = None, shape=None) -> property:
+    """A part of the nominal state ``Ekf.x`` read as an array (a copy) and set from one;
+    ``n`` None: the one float at ``i``."""
+    if n is None:
+        return property(lambda self: self.x[i], lambda self, v: self.x.__setitem__(i, float(v)))
 
     def get(self) -> np.ndarray:
         a = np.array(self.x[i : i + n])
@@ -183,21 +186,7 @@ class Ekf:
     R = _slot(6, 9, (3, 3))
     bg, ba, bp = _slot(15, 3), _slot(18, 3), _slot(21, 3)
 
-    @property
-    def bh(self) -> float:
-        return self.x[24]
-
-    @bh.setter
-    def bh(self, value: float) -> None:
-        self.x[24] = float(value)
-
-    @property
-    def bm(self) -> float:
-        return self.x[25]
-
-    @bm.setter
-    def bm(self, value: float) -> None:
-        self.x[25] = float(value)
+    bh, bm = _slot(24), _slot(25)
 
     @property
     def yaw(self) -> float:
