@@ -250,3 +250,47 @@ def test_a_motor_failure_ends_in_a_fall_and_a_hard_dash_does_not(write_scene):
     hard = fly_scene(sc, constant_speed_reference(dash, 12.0), Wind(), seed=0)
     assert hard.tilt_limit_frac > 0.02 and math.degrees(hard.tilt.max()) > 40.0
     assert not hard.status.out_of_control and not hard.status.terminated, hard.message
+
+
+# ------------------------------------------------------------------ the goal's allowance
+LANDING = """
+name = "landing"
+[terrain]
+extent = [400.0, 200.0]
+cell = 2.0
+base = 300.0
+[mission]
+start = [100.0, 100.0, 0.0]
+goal = [300.0, 100.0, {goal_agl}]
+[airspace]
+min_clearance = 10.0
+"""
+
+
+def test_a_vehicle_may_end_low_anywhere_the_goal_check_accepts(write_scene):
+    from validation.flown import flown_required_clearance
+
+    d, a = 5.0, 2.5  # the flown clearance required, the goal's allowance (tolerance + 3σ)
+    landing = load_scene(write_scene(LANDING.format(goal_agl=0.0)))
+    # standing on its gear 1.2 m beside the goal (flat ground: a clearance of 0)
+    on_gear = np.array([[301.2, 100.0, 300.0 + FP.gear_drop_m]])
+    on = footprint_clearance(FP, landing.terrain, on_gear, np.zeros((1, 3)), np.array([300.0]))
+    assert on[0] == pytest.approx(0.0)
+    pad_only = flown_required_clearance(landing, on_gear, d, FP)[0]
+    assert pad_only == pytest.approx(1.2 - FP.rotor_radius_m)  # the rotor radius's pad alone
+    assert on[0] < pad_only  # judged too low on the pad of the rotor radius
+    assert flown_required_clearance(landing, on_gear, d, FP, a)[0] == pytest.approx(0.0)
+    # beyond the allowance the requirement climbs one metre per metre again
+    far = np.array([[300.0 + a + 1.0, 100.0, 300.0 + FP.gear_drop_m]])
+    assert flown_required_clearance(landing, far, d, FP, a)[0] == pytest.approx(1.0)
+    # the start keeps the rotor radius's pad: the vehicle is placed there exactly
+    beside_start = np.array([[101.2, 100.0, 300.0 + FP.gear_drop_m]])
+    assert flown_required_clearance(landing, beside_start, d, FP, a)[0] == pytest.approx(
+        1.2 - FP.rotor_radius_m
+    )
+    # a goal hovering 4 m up, below the 5 m required: ending 1 cm under it is within the allowance
+    hover = load_scene(write_scene(LANDING.format(goal_agl=4.0)))
+    under = np.array([[300.0, 100.0, 303.99]])
+    low = footprint_clearance(FP, hover.terrain, under, np.zeros((1, 3)), np.array([300.0]))
+    assert low[0] < flown_required_clearance(hover, under, d, FP)[0]
+    assert low[0] >= flown_required_clearance(hover, under, d, FP, a)[0] + a - 0.011

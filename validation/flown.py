@@ -92,24 +92,33 @@ def flight_cause(
     return what, f"{what} at t = {at_s:.1f} s {ending}"
 
 
-def flown_required_clearance(scene: Scene, pts: np.ndarray, d: float, fp: Footprint) -> np.ndarray:
-    """min(d, c_S + (|p − S|_h − r)⁺, c_E + (|p − E|_h − r)⁺) for points (K, 3), where r is
-    the rotor radius (the end's pad: the vehicle's own place there) and c_S, c_E the
-    footprint's clearance at that end: for an end less than ``START_ON_GROUND_M`` above the
-    terrain (on the ground, as ``fly`` places it) the clearance of the vehicle standing level
+def flown_required_clearance(
+    scene: Scene, pts: np.ndarray, d: float, fp: Footprint, goal_allowance_m: float = 0.0
+) -> np.ndarray:
+    """min(d, c_S + (|p − S|_h − r)⁺, c_E − a_v + (|p − E|_h − max(r, a))⁺) for points (K, 3),
+    where r is the rotor radius (the start's pad: the vehicle's own place there), a the goal's
+    allowance (``goal_allowance_m``: how far from the goal the vehicle may truly end, the goal's
+    tolerance plus the navigation's 3σ, :func:`goal_allowance`; the goal's pad is the wider of r
+    and a), a_v the same allowance downwards for a goal in the air (0 for a landing), and c_S,
+    c_E the footprint's clearance at that end: for an end less than ``START_ON_GROUND_M`` above
+    the terrain (on the ground, as ``fly`` places it) the clearance of the vehicle standing level
     on its gear at p itself (the terrain under p less the highest within r of it), else that of
-    the vehicle hovering level at the end."""
+    the vehicle hovering level at the end. A vehicle that ends anywhere the goal check accepts,
+    having come down to it along the plan's approach within that allowance, is not too low."""
     m, t = scene.mission, scene.terrain
     r = fp.rotor_radius_m
+    a = max(float(goal_allowance_m), 0.0)
     rise = highest_terrain(t, pts[:, :2], r) - t.height(pts[:, :2])
     req = np.full(len(pts), float(d))
-    for end, agl in ((m.start_m, m.start_agl_m), (m.goal_m, m.goal_agl_m)):
+    for end, agl, pad, down in ((m.start_m, m.start_agl_m, r, 0.0),
+                                (m.goal_m, m.goal_agl_m, max(r, a), a)):  # fmt: skip
         if agl < START_ON_GROUND_M:
             c_end = -rise
         else:
             xy = np.array([end[:2]])
             c_end = agl - fp.gear_drop_m - float(highest_terrain(t, xy, r)[0] - t.height(xy)[0])
-        off_pad = np.maximum(geometry.horizontal_distance(pts, end) - r, 0.0)
+            c_end -= down
+        off_pad = np.maximum(geometry.horizontal_distance(pts, end) - pad, 0.0)
         req = np.minimum(req, c_end + off_pad)
     return req
 
@@ -166,11 +175,12 @@ def flight_checks(
     def add(c: CheckResult, values: np.ndarray, limit: float) -> None:
         series.append((c, values, limit, c.kind))
 
+    allowed, nav_3s = goal_allowance(log, lim.goal_tolerance_m)
     if len(pf):
         frac = d_min * lim.flown_clearance_frac
         clear = pf[:, 2] - log.terrain_m[finite]
         low = footprint_clearance(fp, scene.terrain, pf, log.att[finite], log.terrain_m[finite])
-        margin = low - flown_required_clearance(scene, pf, frac, fp) + frac
+        margin = low - flown_required_clearance(scene, pf, frac, fp, allowed) + frac
         c = _min_check(
             "flown_terrain_clearance",
             margin,
@@ -218,7 +228,6 @@ def flight_checks(
     dist = float(np.linalg.norm(last - goal))
     end = tuple(float(v) for v in last)
     t_end = float(tf[-1]) if len(tf) else float(t[-1])
-    allowed, nav_3s = goal_allowance(log, lim.goal_tolerance_m)
     reached = check(
         "goal_reached",
         log.status is ExitStatus.COMPLETED and dist <= allowed,
