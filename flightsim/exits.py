@@ -119,12 +119,11 @@ def diverged(t: float, s: State) -> Exit | None:
     return ExitStatus.DIVERGED, f"the state became NaN at t = {t:.2f} s"
 
 
-def battery_empty(t: float, s: State) -> Exit:
-    """The pack has run empty (its state of charge reached 0): the motors stop."""
-    return (
-        ExitStatus.BATTERY_EMPTY,
-        f"the battery ran empty at t = {t:.1f} s, {s.z:.1f} m up",
-    )
+def battery_empty(t: float, s: State, clearance_m: float | None = None) -> Exit:
+    """The pack has run empty (its state of charge reached 0): the motors stop; where, by the
+    height above the terrain under the vehicle (``clearance_m``), else the altitude."""
+    where = f"{s.z:.1f} m up" if clearance_m is None else f"{clearance_m:.1f} m above the ground"
+    return ExitStatus.BATTERY_EMPTY, f"the battery ran empty at t = {t:.1f} s, {where}"
 
 
 def took_off(clearance_m: float) -> bool:

@@ -313,7 +313,7 @@ def fly(
         if exit_ is None and k % check_every == 0:
             exit_ = lost_control(t, state, d, airborne) or falling(t, state, d, airborne)
             if exit_ is None and battery is not None and battery.empty:
-                exit_ = battery_empty(t, state)
+                exit_ = battery_empty(t, state, clear)
         if fcs is not None and (exit_ is not None or k % log_every == 0):
             fcs.diagnostics(d)  # the inner loops' setpoints and commands, for the log
             u = fcs.commands()

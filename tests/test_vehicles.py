@@ -88,6 +88,8 @@ def test_m300class_hovers_at_its_identified_throttle_and_draws_about_600_w():
 def test_an_empty_pack_ends_the_flight_with_its_own_status():
     log, _ = _hover("m300class", soc=0.0005)
     assert log.status is ExitStatus.BATTERY_EMPTY and log.status.terminated
+    assert log.message.endswith(" m above the ground")  # where: by the height over the terrain
+    assert 28.0 < float(log.message.split(", ")[-1].split(" m ")[0]) < 31.0  # hovering 30 m up
     lim = FlyLimits.for_vehicle(vehicle_spec("m300class"))
     (reserve, wind) = battery_checks(log, lim)
     assert reserve.id == "battery_reserve" and not reserve.passed and reserve.value == 0.0
