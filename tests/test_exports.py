@@ -154,6 +154,12 @@ def test_geojson_round_trips_through_pyogrio(real_dem):
     got = local(o, np.vstack([shapely.get_coordinates(p, include_z=True) for p in points]))
     assert_round_trip(got, exports.route(o)[0])
     assert kinds.count("building") == 5 and kinds.count("no-fly zone") == 1
+    (zone,) = [g for g, k in zip(geoms, kinds, strict=True) if k == "no-fly zone"]
+    floor = fields["floor_m"][kinds.index("no-fly zone")]
+    corners = local(o, shapely.get_coordinates(zone, include_z=True))
+    under = o.scene.terrain.height(corners[:, :2])  # at its floor, else on the ground under it
+    expected = under if floor is None or not np.isfinite(floor) else np.full(len(corners), floor)
+    np.testing.assert_allclose(corners[:, 2], expected, atol=0.1)
     geoms, fields = read_geojson(d / "flight.geojson")
     (track,) = geoms
     assert fields["exit_status"][0] == "completed"

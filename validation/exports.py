@@ -331,11 +331,18 @@ def _geojson_plan(o: Outcome) -> dict:
         feats.append(_feature({"type": "Point", "coordinates": _geo(_lonlat(t, p))[0]}, kind=name))
 
     def poly(rings, z):
+        """A polygon at the absolute height z, or (z None) draped on the terrain under each
+        vertex."""
+
+        def ring(r):
+            xy = np.vstack([r, r[:1]])
+            zs = t.height(xy) if z is None else np.full(len(xy), z)
+            return _geo(_lonlat(t, np.column_stack([xy, zs])))
+
         return {
             "type": "Polygon",
             "coordinates": [
-                _geo(_lonlat(t, np.column_stack([np.vstack([r, r[:1]]), np.full(len(r) + 1, z)])))
-                for r in (_wound(rings[0], False), *(_wound(h, True) for h in rings[1:]))
+                ring(r) for r in (_wound(rings[0], False), *(_wound(h, True) for h in rings[1:]))
             ],
         }
 
@@ -344,7 +351,7 @@ def _geojson_plan(o: Outcome) -> dict:
     for name, rings, floor, top, _ in _zones(sc):
         feats.append(
             _feature(
-                poly(rings, 0.0),
+                poly(rings, floor if math.isfinite(floor) else None),  # its floor, or the ground
                 kind="no-fly zone",
                 name=name,
                 floor_m=floor if math.isfinite(floor) else None,
