@@ -92,7 +92,7 @@ def _parser() -> argparse.ArgumentParser:
         "--vehicle",
         metavar="NAME",
         help="the vehicle flown instead of the scene's (f450, m300class), with the scene's "
-        "battery charge and no payload (the scene's payload is its own vehicle's)",
+        "battery charge; with the scene's payload if NAME is the scene's own vehicle, else none",
     )
     p.add_argument(
         "--sensors",
