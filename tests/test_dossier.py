@@ -2,6 +2,7 @@
 honest about what it lacks, and checked in a real headless browser (Chromium)."""
 
 import json
+import math
 import re
 import shutil
 import subprocess
@@ -195,16 +196,47 @@ def test_each_violation_is_marked_in_the_recording(tmp_path):
     texts = [
         t for b in by["/violations"] for row in b.column("TextLog:text").to_pylist() for t in row
     ]
-    for c in failed:
-        assert f"/world/violations/{c['id']}" in by and f"/world/violations/{c['id']}/pin" in by
-        pts = [
-            p
-            for b in by[f"/world/violations/{c['id']}"]
-            for p in b.column("Points3D:positions").to_pylist()
-        ]
-        assert pts and pts[0][0] == pytest.approx(c["where"], abs=1e-3)
+    markers = []  # (place, label lines) of every marker; each has its pin
+    for path, batches in by.items():
+        if path.startswith("/world/violations/") and not path.endswith("/pin"):
+            assert f"{path}/pin" in by
+            for b in batches:
+                for pts, labels in zip(
+                    b.column("Points3D:positions").to_pylist(),
+                    b.column("Points3D:labels").to_pylist(),
+                    strict=True,
+                ):
+                    markers.append((pts[0], labels[0].split("\n")))
+    radius = max(1.0, report["scene"]["extent_m"][0] / 300)
+    for c in failed:  # named on a marker at its place (checks failed at one place share one)
+        near = [lines for where, lines in markers if math.dist(where, c["where"]) <= 3 * radius]
+        assert any(line.startswith(c["name"] + ":") for lines in near for line in lines)
+        assert all(len(lines) <= 5 for lines in near)  # at most 4 checks and a count
         assert any(t.startswith(c["name"] + ":") and f"t = {c['when']:.2f} s" in t for t in texts)
         states = [
             s for b in by[f"/events/{c['id']}"] for s in b.column("StateChange:state").to_pylist()
         ]
         assert [c["name"]] in states and [""] in states
+
+
+def test_checks_failed_at_one_place_share_one_short_label():
+    """A crash fails several checks at one place: one marker names them, a line each, without the
+    details (they are in the text log), at most LABEL_LINES of them and a count of the rest."""
+    from types import SimpleNamespace
+
+    from validation import recording_events as ev
+
+    def failed(name, where):
+        return SimpleNamespace(
+            name=name, value=-1.25, unit="m", kind="min", limit=5.0, when=608.07,
+            detail="crashed into the terrain; cut short from t = 528.4 s", where=where,
+        )  # fmt: skip
+
+    crash = [failed(f"check {k}", (100.0 + k, 200.0, 300.0)) for k in range(6)]
+    apart = failed("far away", (900.0, 200.0, 300.0))
+    groups = ev.places([*crash, apart], radius=10.0)
+    assert [len(m) for _, m in groups] == [6, 1] and groups[0][0] == (100.0, 200.0, 300.0)
+    lines = ev.label(groups[0][1]).split("\n")
+    assert lines[:4] == [f"check {k}: -1.25 m (limit ≥ 5)" for k in range(4)]
+    assert lines[4] == "and 2 more (the violations log)" and len(lines) == ev.LABEL_LINES + 1
+    assert "crashed" not in ev.label(groups[0][1]) and "crashed" in ev.describe(crash[0])

@@ -188,7 +188,10 @@ def write_recording(path: Path, o: Outcome) -> Path:
         rrb.TimeSeriesView(origin="/metrics/esc", name="ESC commands"),
         rrb.TimeSeriesView(origin="/metrics/battery", name="battery (SOC, V, A, W)"),
         *dispersion_views(o),
-        rrb.TimeSeriesView(origin=f"/plan/{alg}/convergence", name="convergence (best fitness)"),
+        rrb.TimeSeriesView(
+            origin=f"/plan/{alg}/convergence",
+            name="convergence (best fitness; on the iteration timeline)",
+        ),
         name="flight",
     )
     nav = has_navigation(log)

@@ -1,9 +1,11 @@
 """Every failed check made easy to find in the run's recording (``docs/design.md``, "The Rerun
 recording"):
 
-    world/violations/<id>       Points3D, static: the failed check's worst place, labelled with
-                                value, limit and time, and a pin (LineStrips3D) from the ground
-                                to well above it
+    world/violations/<id>       Points3D, static: the failed checks' worst place, labelled with
+                                each check's name, value and limit (checks failed at one place,
+                                such as a crash's, share one marker named by the first; at most
+                                LABEL_LINES lines), and a pin (LineStrips3D) from the ground to
+                                well above it
     violations                  TextLog on ``sim_time``: one error entry per failed check at its
                                 time (plan checks at 0), and the verdict at 0
     events/<id>                 StateChange on ``sim_time``: the check's name from its time for
@@ -36,10 +38,41 @@ def violation_views():
 
 def describe(c) -> str:
     """One line of a failed check: name, value, limit, time and detail."""
+    when = f" at t = {c.when:.2f} s" if c.when is not None else ""
+    return f"{short(c)}{when} {c.detail}".strip()
+
+
+def short(c) -> str:
+    """A failed check's name, value and limit: its label in the 3-D view."""
     value = f"{c.value:.3g} {c.unit}".strip() if math.isfinite(c.value) else "no value"
     op = "≥" if c.kind == "min" else "≤"
-    when = f" at t = {c.when:.2f} s" if c.when is not None else ""
-    return f"{c.name}: {value} (limit {op} {c.limit:g}){when} {c.detail}".strip()
+    return f"{c.name}: {value} (limit {op} {c.limit:g})"
+
+
+LABEL_LINES = 4  # the failed checks a marker names; the rest counted
+
+
+def places(checks, radius: float) -> list[tuple[tuple[float, float, float], list]]:
+    """The failed checks grouped by where they are worst: checks within ``radius`` of a group's
+    first share its marker (a crash fails several checks at one place), in the checks' order."""
+    groups: list[tuple[tuple[float, float, float], list]] = []
+    for c in checks:
+        for where, members in groups:
+            if math.dist(where, c.where) <= radius:
+                members.append(c)
+                break
+        else:
+            groups.append((tuple(float(v) for v in c.where), [c]))
+    return groups
+
+
+def label(members) -> str:
+    """A marker's label: one line per check (name, value, limit), at most ``LABEL_LINES``; the
+    full lines, with time and detail, are in the text log."""
+    lines = [short(c) for c in members[:LABEL_LINES]]
+    if len(members) > LABEL_LINES:
+        lines.append(f"and {len(members) - LABEL_LINES} more (the violations log)")
+    return "\n".join(lines)
 
 
 def log_violations(rec, o) -> None:
@@ -58,17 +91,18 @@ def log_violations(rec, o) -> None:
     rec.reset_time()
     located = [c for c in bad if c.where is not None and all(map(math.isfinite, c.where))]
     radius = max(1.0, sc.terrain.width_m / 300)
-    for c in located:
-        x, y, z = c.where
+    for where, members in places(located, 3 * radius):
+        x, y, z = where
         ground = float(sc.terrain.height(np.array([[x, y]]))[0])
         top = max(z, ground) + max(2 * abs(z - ground), 10 * radius)
+        path = f"world/violations/{members[0].id}"  # the group's first check names it
         rec.log(
-            f"world/violations/{c.id}",
-            rr.Points3D([c.where], labels=[describe(c)], colors=[COLOUR], radii=[radius * 1.5]),
+            path,
+            rr.Points3D([where], labels=[label(members)], colors=[COLOUR], radii=[radius * 1.5]),
             static=True,
         )
         rec.log(
-            f"world/violations/{c.id}/pin",
+            f"{path}/pin",
             rr.LineStrips3D([[(x, y, ground), (x, y, top)]], colors=[COLOUR], radii=[radius / 4]),
             static=True,
         )
