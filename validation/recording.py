@@ -186,7 +186,14 @@ def write_recording(path: Path, o: Outcome) -> Path:
         rrb.TimeSeriesView(origin="/metrics/speed", name="speed (m/s)"),
         rrb.TimeSeriesView(origin="/metrics/cross_track", name="cross-track error (m)"),
         rrb.TimeSeriesView(origin="/metrics/esc", name="ESC commands"),
-        rrb.TimeSeriesView(origin="/metrics/battery", name="battery (SOC, V, A, W)"),
+        *(  # one unit a plot: the watts would flatten the volts and the charge
+            rrb.TimeSeriesView(origin=f"/metrics/battery/{key}", name=f"battery {what}")
+            for key, what in (
+                ("voltage_v", "voltage (V)"),
+                ("current_a", "current (A)"),
+                ("soc", "state of charge"),
+            )
+        ),
         *dispersion_views(o),
         rrb.TimeSeriesView(
             origin=f"/plan/{alg}/convergence",
