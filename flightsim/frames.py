@@ -15,10 +15,25 @@ which :func:`euler_enu_from_ned` and :func:`euler_ned_from_enu` compute on scala
 calls them every step); :func:`attitude_enu` composes the rotation with scipy for logs and tests,
 and the tests check the two agree.
 
-Geodetic. The vehicle flies a few kilometres at most, so local ENU ↔ geodetic is the tangent
-plane at a reference point (WGS84 meridian and prime-vertical radii there). The simulator only
-needs the mapping to be consistent both ways; the terrain under the vehicle is always looked up
-in the project's own local frame.
+Geodetic. Local ENU ↔ geodetic is an equirectangular map about a reference point (lat0, lon0)
+at local (x0, y0): x = x0 + m_lon0 · (λ − λ0), y = y0 + m_lat0 · (φ − φ0), with m_lat0 = M(φ0)
+and m_lon0 = N(φ0) · cos φ0 the WGS84 meridian and prime-vertical radii there (metres per radian
+at sea level). A scene may be 50 km across, so the map is not taken as metric: 25 km north of the
+reference a local metre east is 0.3 % off a ground metre, and at 5000 m up the Earth's arcs are
+0.08 % longer than at sea level. What the simulator needs is that the local frame is
+self-consistent: the local velocity is the time derivative of the local position. So the
+vehicle's NED velocity goes through the map's Jacobian at the vehicle's latitude and height
+(:meth:`TangentPlane.scale`): since φ̇ = v_n / (M(φ) + h) and λ̇ = v_e / ((N(φ) + h) · cos φ),
+
+    ẋ = k_e · v_e,  ẏ = k_n · v_n,  ż = −v_d,
+    k_e = m_lon0 / ((N(φ) + h) · cos φ),  k_n = m_lat0 / (M(φ) + h),
+
+and winds and gusts given in the local frame go back through the inverse. The map keeps the
+local axes on true east and north everywhere (lines of constant x are meridians, of constant y
+parallels), so a heading needs no correction: the attitude stays the true one. Only the scales
+of the two axes differ (k_e − k_n ≤ 0.3 % within 25 km), which turns the direction of a local
+velocity from its true one by at most 1.5 mrad, a gain error of the plant the position loop
+absorbs. The terrain under the vehicle is always looked up in the project's own local frame.
 """
 
 from __future__ import annotations
@@ -39,16 +54,24 @@ R_ENU_NED = Rotation.from_rotvec(math.pi * np.array([1.0, 1.0, 0.0]) / math.sqrt
 R_FRD_FLU = Rotation.from_rotvec([math.pi, 0.0, 0.0])
 
 
+def _radii(lat_rad: float) -> tuple[float, float]:
+    """WGS84 (meridian radius M, prime-vertical radius N) at a geodetic latitude, metres."""
+    w = 1.0 - _E2 * math.sin(lat_rad) ** 2
+    n = _A / math.sqrt(w)
+    return n * (1.0 - _E2) / w, n
+
+
 class TangentPlane:
-    """Local ENU metres ↔ geodetic degrees about a reference (lat0, lon0) at local (x0, y0)."""
+    """Local ENU metres ↔ geodetic degrees about a reference (lat0, lon0) at local (x0, y0):
+    the equirectangular map of the module's docstring, exact both ways, and its Jacobian."""
 
     def __init__(
         self, lat0_deg: float, lon0_deg: float, x0_m: float = 0.0, y0_m: float = 0.0
     ) -> None:
         lat = math.radians(lat0_deg)
-        s2 = math.sin(lat) ** 2
-        self.m_per_rad_lat = _A * (1 - _E2) / (1 - _E2 * s2) ** 1.5  # meridian radius
-        self.m_per_rad_lon = _A / math.sqrt(1 - _E2 * s2) * math.cos(lat)  # prime vertical · cos
+        m, n = _radii(lat)
+        self.m_per_rad_lat = m  # meridian radius
+        self.m_per_rad_lon = n * math.cos(lat)  # prime vertical · cos
         self.lat0, self.lon0, self.x0, self.y0 = lat0_deg, lon0_deg, x0_m, y0_m
 
     def to_geodetic(self, x_m: float, y_m: float) -> tuple[float, float]:
@@ -60,6 +83,19 @@ class TangentPlane:
         x = self.x0 + math.radians(lon_deg - self.lon0) * self.m_per_rad_lon
         y = self.y0 + math.radians(lat_deg - self.lat0) * self.m_per_rad_lat
         return x, y
+
+    def scale(self, lat_deg: float, h_m: float) -> tuple[float, float]:
+        """(k_e, k_n): local metres per ground metre east and north at geodetic latitude
+        ``lat_deg`` and height ``h_m`` above the ellipsoid, the map's Jacobian: a velocity
+        (v_e, v_n, v_u) over the ground is (k_e · v_e, k_n · v_n, v_u) in the local frame.
+        A handful of float operations: the vehicle calls it on every read of its state."""
+        lat = lat_deg * 0.017453292519943295
+        w = 1.0 - _E2 * math.sin(lat) ** 2
+        n = _A / math.sqrt(w)
+        return (
+            self.m_per_rad_lon / ((n + h_m) * math.cos(lat)),
+            self.m_per_rad_lat / (n * (1.0 - _E2) / w + h_m),
+        )
 
 
 def enu_from_ned(north: float, east: float, down: float) -> tuple[float, float, float]:

@@ -2,7 +2,9 @@
 ``m300class`` from this package's ``models/`` folder), with its battery.
 
 Everything JSBSim speaks (NED, feet, geodetic, FRD body axes) is converted here to the project's
-ENU metres and FLU body axes (frames.py), and nowhere else. Every step, the height of the
+ENU metres and FLU body axes (frames.py), and nowhere else; velocities and winds through the
+geodetic map's Jacobian at the vehicle (``TangentPlane.scale``, refreshed on every read of the
+state, the winds written with the latest). Every step, the height of the
 project's terrain under the vehicle is written to ``position/terrain-elevation-asl-ft``, so that
 JSBSim's ground contact is the real terrain.
 
@@ -23,8 +25,8 @@ Battery (``flightsim.battery``): after each step the motors' electrical power (J
 voltage, the model's ``maxvolts`` × the ESC input, times each motor's current) is drawn from the
 pack; the next commands are scaled by the terminal voltage over ``maxvolts`` (at most 1: the ESCs
 regulate down to the voltage the motors were modelled at). The F450's 4S pack stays above its
-motors' 14.63 V down to about 15 % charge, so its thrust is the model's until then. Ground contact: ``gear/wow``, JSBSim's weight on wheels (any
-contact point on the ground), read by :meth:`Quadcopter.on_ground`.
+motors' 14.63 V down to about 15 % charge, so its thrust is the model's until then. Ground
+contact: ``gear/wow``, JSBSim's weight on wheels, read by :meth:`Quadcopter.on_ground`.
 """
 
 from __future__ import annotations
@@ -155,6 +157,7 @@ class Quadcopter:
         self._raw = (0.0, 0.0, 0.0, 0.0)
         self._seed, self._dryden, self._w20 = 0, None, 0.0
         self._wind_ref = (0.0, 0.0, 0.0)
+        self._k = (1.0, 1.0)  # the map's (k_e, k_n) at the vehicle (frames.TangentPlane.scale)
         self._system = self._loaded = None  # the flight control system added (flightsim.fcs)
         self._load()
 
@@ -234,22 +237,15 @@ class Quadcopter:
         self._seed = int(seed)
         self._dryden = None
         self._wind_ref = (0.0, 0.0, 0.0)
+        self._k = self.plane.scale(lat, z)
         f["ic/lat-geod-deg"] = lat
         f["ic/long-gc-deg"] = lon
         f["ic/terrain-elevation-ft"] = ground_m / FT
         f["ic/h-sl-ft"] = z / FT
         f["ic/psi-true-deg"] = math.degrees(euler_ned_from_enu(0.0, 0.0, yaw)[2]) % 360.0
-        for k in (
-            "ic/u-fps",
-            "ic/v-fps",
-            "ic/w-fps",
-            "ic/p-rad_sec",
-            "ic/q-rad_sec",
-            "ic/r-rad_sec",
-            "ic/phi-deg",
-            "ic/theta-deg",
-        ):
-            f[k] = 0.0
+        for k in ("u-fps", "v-fps", "w-fps", "p-rad_sec", "q-rad_sec", "r-rad_sec", "phi-deg",
+                  "theta-deg"):  # fmt: skip
+            f["ic/" + k] = 0.0
         f["fcs/throttle-cmd-norm"] = 0.0
         for i in range(4):
             f[f"propulsion/engine[{i}]/set-running"] = 1
@@ -273,9 +269,10 @@ class Quadcopter:
         self._write_wind(self._wind_ref)
 
     def _write_wind(self, enu) -> None:
+        ke, kn = self._k  # local m/s → ground m/s
         north, east, down = ned_from_enu(*enu)
-        self._set_wind[0](north / FT)
-        self._set_wind[1](east / FT)
+        self._set_wind[0](north / (kn * FT))
+        self._set_wind[1](east / (ke * FT))
         self._set_wind[2](down / FT)
 
     def set_turbulence(self, severity: int, wind_20ft_mps: float) -> None:
@@ -306,25 +303,22 @@ class Quadcopter:
         # u along the mean wind, v to its left, w up
         ge, gn = gu * ce - gv * cn, gu * cn + gv * ce
         north, east, down = ned_from_enu(ge, gn, gw)
-        self._set_gust[0](north / FT)
-        self._set_gust[1](east / FT)
+        ke, kn = self._k
+        self._set_gust[0](north / (kn * FT))
+        self._set_gust[1](east / (ke * FT))
         self._set_gust[2](down / FT)
 
-    def cosine_gust(
-        self,
-        rise_s: float,
-        hold_s: float,
-        magnitude_mps: float,
-        east: float,
-        north: float,
-        up: float,
-    ) -> None:
+    def cosine_gust(self, rise_s: float, hold_s: float, magnitude_mps: float,
+                    east: float, north: float, up: float) -> None:  # fmt: skip
         """Start a (1 − cos) gust now: ramps up over rise_s, holds hold_s, ramps down over rise_s.
 
-        (east, north, up) is its direction (JSBSim normalises it).
+        (east, north, up) is its direction (JSBSim normalises it) and ``magnitude_mps`` its
+        speed, in the local frame: the vector they make is turned into ground m/s.
         """
         f = self.fdm
-        x, y, z = ned_from_enu(east, north, up)
+        ke, kn = self._k  # the local vector magnitude · direction, over the ground
+        x, y, z = ned_from_enu(east / ke, north / kn, up)
+        magnitude_mps *= math.sqrt(x * x + y * y + z * z) / (math.hypot(east, north, up) or 1.0)
         f["atmosphere/cosine-gust/startup-duration-sec"] = rise_s
         f["atmosphere/cosine-gust/steady-duration-sec"] = hold_s
         f["atmosphere/cosine-gust/end-duration-sec"] = rise_s
@@ -415,13 +409,17 @@ class Quadcopter:
 
     def state(self) -> State:
         """The true state now, in the project's frames."""
-        x, y = self.plane.to_local(self._lat(), self._lon())
+        lat, h = self._lat(), self._h() * FT
+        x, y = self.plane.to_local(lat, self._lon())
+        self._k = ke, kn = self.plane.scale(lat, h)  # the velocity through the map's Jacobian
         vn, ve, vd = self._vel
         phi, theta, psi = self._euler
         p, q, r = self._rates
-        yaw = 1.5707963267948966 - psi()  # frames.euler_enu_from_ned, enu_from_ned, flu_from_frd
+        # frames.euler_enu_from_ned, enu_from_ned, flu_from_frd; the yaw is the true one (the
+        # map keeps the local axes on true east and north: frames' docstring)
+        yaw = 1.5707963267948966 - psi()
         return State(
-            x, y, self._h() * FT, ve() * FT, vn() * FT, -vd() * FT,
+            x, y, h, ve() * (ke * FT), vn() * (kn * FT), -vd() * FT,
             phi(), -theta(), math.atan2(math.sin(yaw), math.cos(yaw)), p(), -q(), -r(),
         )  # fmt: skip
 
@@ -437,10 +435,12 @@ class Quadcopter:
         return self._wow() > 0.0
 
     def wind_enu(self) -> tuple[float, float, float]:
-        """The total wind at the vehicle (steady, turbulence, gust), (east, north, up) m/s."""
+        """The total wind at the vehicle (steady, turbulence, gust), (east, north, up) m/s in
+        the local frame (through the map's Jacobian, like the vehicle's velocity)."""
         wn, we, wd = self._wind
         e, n, u = enu_from_ned(wn(), we(), wd())
-        return e * FT, n * FT, u * FT
+        ke, kn = self._k
+        return e * (ke * FT), n * (kn * FT), u * FT
 
     def esc(self) -> tuple[float, float, float, float]:
         e = self._esc
