@@ -84,8 +84,10 @@ def test_the_vehicle_reports_its_state_through_these_conversions():
     assert (s.roll, s.pitch) == pytest.approx((0.0, 0.0), abs=1e-9)
     assert (s.x, s.y, s.z) == pytest.approx((12.0, -7.0, 300.0), abs=1e-6)
     # a steady wind of 3 m/s from the south (blowing north) and 1 m/s up, through JSBSim and back
+    # (JSBSim's wind over the ground: the local one over the map's scale, 300 m up, tests/test_geodesy)
     q.set_wind((0.0, 3.0, 1.0))
-    assert q.fdm["atmosphere/wind-north-fps"] * 0.3048 == pytest.approx(3.0)
+    k_n = q.plane.scale(36.5, 300.0)[1]
+    assert q.fdm["atmosphere/wind-north-fps"] * 0.3048 == pytest.approx(3.0 / k_n)
     assert q.fdm["atmosphere/wind-down-fps"] * 0.3048 == pytest.approx(-1.0)
     q.set_turbulence(0, 0.0)
     q.step()
@@ -103,8 +105,9 @@ def test_tangent_plane_hand_computed_at_the_equator():
 
 
 @settings(max_examples=50, deadline=None)
-@given(st.floats(-5000, 5000), st.floats(-5000, 5000), st.floats(-60, 60))
+@given(st.floats(-25000, 25000), st.floats(-25000, 25000), st.floats(-60, 60))
 def test_tangent_plane_round_trip(x, y, lat0):
+    # anywhere in a scene 50 km across
     tp = TangentPlane(lat0, 10.0)
     lat, lon = tp.to_geodetic(x, y)
     x2, y2 = tp.to_local(lat, lon)
