@@ -100,7 +100,7 @@ class Quadcopter:
     """A JSBSim quadcopter at a fixed step; a :class:`flightsim.parts.Vehicle`.
 
     Args:
-        plane: the tangent plane that maps local ENU to geodetic for JSBSim.
+        plane: the map of local ENU to geodetic for JSBSim (``frames.TangentPlane``).
         rate_hz: simulation rate; None: the vehicle's own (``VehicleSpec.rate_hz``, also the
             lowest allowed: below it the model's results depend on the step).
         verbose: let JSBSim's messages through to the terminal.
