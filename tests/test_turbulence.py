@@ -99,4 +99,5 @@ def test_the_vehicle_takes_the_turbulence_from_the_height_above_ground():
         east.append(q.fdm["atmosphere/wind-east-fps"] * FT)
     assert q.fdm["atmosphere/turb-type"] == 0
     assert np.std(w) == pytest.approx(1.5, rel=0.3)
-    assert east[-1] == pytest.approx(10.0 * wind_factor(50.0))
+    # over the ground: the local wind over the map's east scale 1550 m up (frames.TangentPlane)
+    assert east[-1] == pytest.approx(10.0 * wind_factor(50.0) / q.plane.scale(36.5, 1550.0)[0])
