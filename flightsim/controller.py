@@ -5,7 +5,7 @@
     → thrust vector: vertical priority, tilt limit, thrust limit
     → attitude P (ZYX Euler errors → body-rate setpoints)   250 Hz
     → body-rate PID (derivative on measurement, anti-windup)  every step
-    → mixer (thrust linearised by the identified thrust curve, saturation: attitude first)
+    → mixer (thrust linearised by the identified thrust curve in the vehicle's air; attitude first)
     → ESC inputs FR, AL, FL, AR
 
 Gains and limits are frozen dataclasses with units in their names. The defaults of
@@ -24,8 +24,9 @@ import math
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
-from psoba.errors import InputError, require_numbers
+from psoba.errors import InputError, is_number, require_numbers
 
+from .atmosphere import density_kg_m3, temperature_offset_k
 from .frames import G
 
 if TYPE_CHECKING:
@@ -45,7 +46,9 @@ class Plant:
     delay ``delay_s`` (ESC input to thrust and angular acceleration); angular acceleration per
     unit differential throttle about roll and pitch (rad/s² per unit); about yaw the reaction
     torque gives ``k_yaw_0`` at once (the motors' torque spinning the propellers up) falling to
-    ``k_yaw`` steady with the same lag, ``yaw_delay_s`` behind the ESC input.
+    ``k_yaw`` steady with the same lag, ``yaw_delay_s`` behind the ESC input. The curve holds in
+    air of ``air_density_kg_m3`` (the ISA at 500 m); in air of density ρ a throttle gives ρ/that
+    of its thrust (T ∝ ρ·n², the ESC setting n): ``Controller`` inverts it at T·ρ₀/ρ.
     """
 
     mass_kg: float = 1.4
@@ -58,6 +61,7 @@ class Plant:
     k_yaw: float = 46.08
     k_yaw_0: float = 203.68
     yaw_delay_s: float = 0.00427
+    air_density_kg_m3: float = 1.1673
 
     def __post_init__(self) -> None:
         require_numbers(self, [f.name for f in fields(self)], positive=True)
@@ -170,6 +174,10 @@ class Controller:
     returns the four ESC inputs; ``diagnostics`` says what the last step did. While
     ``hold_integrators`` is set (by the flight loop, for a vehicle standing on its gear) no
     integrator of the cascade moves: the ground, not the loop, holds the vehicle there.
+
+    The collective: the thrust demand through the thrust curve in the vehicle's air (the ISA at
+    the state's altitude offset to ``air_temperature_c``, °C, at the start, as the vehicle's air;
+    None: the ISA), as autopilots scale thrust by the air-density ratio from baro and temperature.
     """
 
     hold_integrators: bool = False
@@ -180,7 +188,11 @@ class Controller:
         gains: Gains | None = None,
         limits: Limits | None = None,
         dt: float = 0.002,
+        air_temperature_c: float | None = None,
     ) -> None:
+        if not (air_temperature_c is None or is_number(air_temperature_c)):
+            raise InputError(f"air_temperature_c = {air_temperature_c!r} must be a number")
+        self.air_temperature_c = air_temperature_c
         self.plant = plant or Plant()
         self.gains = gains or Gains()
         self.limits = limits or Limits()
@@ -192,8 +204,18 @@ class Controller:
 
     @property
     def hover_throttle(self) -> float:
-        """The ESC input that holds the plant in a hover."""
-        return self.plant.hover_throttle
+        """The ESC input that holds the plant in a hover in the air of the last position step
+        (before it, the start's: :meth:`start_at`; before that, the identification's)."""
+        p = self.plant
+        return p.throttle(p.mass_kg * G / 4.0 * self._thrust_scale)
+
+    def start_at(self, z_m: float) -> None:
+        """The flight starts at ``z_m`` (m ASL): the air there fixes the temperature offset (the
+        standard lapse above it) and the hover throttle (``fly``, before the spin-up; else the
+        first position step at its state's altitude)."""
+        self._offset_k = temperature_offset_k(self.air_temperature_c, z_m)
+        self._thrust_scale = self.plant.air_density_kg_m3 / density_kg_m3(z_m, self._offset_k)
+        self.u0 = self.hover_throttle
 
     def reset(self) -> None:
         self.k = 0
@@ -206,6 +228,8 @@ class Controller:
         self.rate_sp = (0.0, 0.0, 0.0)
         self.att_sp = (0.0, 0.0, 0.0)
         self.thrust_n = self.plant.mass_kg * G
+        self._offset_k = None  # the air's temperature offset, fixed at the start
+        self._thrust_scale = 1.0  # identification's density over the air's
         self.u0 = self.plant.hover_throttle
         self.torque = (0.0, 0.0, 0.0)
         self.diagnostics = Diagnostics()
@@ -213,8 +237,7 @@ class Controller:
         self._rate_i_max, self._yaw_authority = lim.rate_i_max, lim.yaw_authority
         self._idle = lim.idle_throttle
         self._pos_dt = self.dt * self.pos_every  # the position loop's constants
-        self._max_thrust = self.plant.max_thrust_n * 0.9
-        self._a_tot_max_sq = (self._max_thrust / self.plant.mass_kg) ** 2
+        self._max_thrust = self.plant.max_thrust_n * 0.9  # in the identification's air
         self._tan_tilt = math.tan(lim.tilt_max_rad)
 
     # ------------------------------------------------------------------ loops
@@ -256,9 +279,13 @@ class Controller:
         up_max = lim.accel_up_max_mps2 + (iv2 if iv2 > 0.0 else 0.0)
         asz_c = min(max(asz, -lim.accel_down_max_mps2), up_max)
         up = G + asz_c
-        max_thrust = self._max_thrust  # a margin kept for attitude control
+        # the air here (one pow): a throttle gives ρ/ρ_identified of the curve's thrust
+        if self._offset_k is None:
+            self.start_at(s.z)
+        self._thrust_scale = k = self.plant.air_density_kg_m3 / density_kg_m3(s.z, self._offset_k)
+        max_thrust = self._max_thrust / k  # a margin kept for attitude control
         # tilt limit, then what thrust is left
-        rest = self._a_tot_max_sq - up * up
+        rest = (max_thrust / m) ** 2 - up * up
         ah_max = min(up * self._tan_tilt, math.sqrt(rest if rest > 0.0 else 0.0))
         ah = math.hypot(asx, asy)
         tilt_limited = ah > ah_max
@@ -295,7 +322,7 @@ class Controller:
         free = asz_c == asz or (asz > asz_c) != (ez > 0) or (ez > 0 and thrust < max_thrust)
         if not held and free:
             iv[2] = min(max(iv2 + g.vel_z_i * ez * dt, -vim), vim)
-        self.u0 = self.plant.throttle(thrust_n / 4.0)
+        self.u0 = self.plant.throttle(thrust_n * k / 4.0)
         d = self.diagnostics
         d.tilt_limited = tilt_limited
         d.thrust_limited = thrust > max_thrust or asz_c != asz

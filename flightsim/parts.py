@@ -163,11 +163,21 @@ def default_controller(
     limits: Limits | None = None,
 ) -> Controller:
     """The cascade designed for the vehicle (its identified plant at its take-off mass, its
-    gains and limits: ``flightsim.vehicles``) at the vehicle's step; the F450's for a vehicle
-    that names no spec."""
+    gains and limits: ``flightsim.vehicles``) at the vehicle's step, in the vehicle's air (its
+    ``air_temperature_c``, where it has one); the F450's for a vehicle that names no spec."""
     load = getattr(vehicle, "load", None)
     if load is not None:
         plant = plant or load.plant
         gains = gains or load.spec.gains
         limits = limits or load.spec.limits
-    return Controller(plant, gains, limits, dt=vehicle.dt)
+    air_c = getattr(vehicle, "air_temperature_c", None)
+    return Controller(plant, gains, limits, dt=vehicle.dt, air_temperature_c=air_c)
+
+
+def spin_up(controller: FlightController, z_m: float) -> float:
+    """The motor command for a start in hover at ``z_m`` (m above sea level): the controller's
+    hover throttle in the air there (``Controller.start_at``, where it has one)."""
+    start_at = getattr(controller, "start_at", None)
+    if start_at is not None:
+        start_at(z_m)
+    return controller.hover_throttle

@@ -48,7 +48,7 @@ from .ground import Ground
 from .log import FlightLog, LogBuffer
 from .nav import Navigator
 from .nav_log import UncertaintyLog
-from .parts import FlightController, Vehicle, default_controller, make_vehicle
+from .parts import FlightController, Vehicle, default_controller, make_vehicle, spin_up
 from .sensors import SensorProfile, sensor_profile
 from .trajectory import Reference
 from .vehicle import State
@@ -179,7 +179,7 @@ def fly(
     if on_ground:
         vehicle.reset(x0, y0, h0 + vehicle.gear_m, yaw0, h0, 0.0, seed)
     else:
-        vehicle.reset(x0, y0, z0, yaw0, h0, controller.hover_throttle, seed)
+        vehicle.reset(x0, y0, z0, yaw0, h0, spin_up(controller, z0), seed)
     vehicle.set_wind(wind.steady_mps)
     vehicle.set_turbulence(wind.turbulence, wind.turbulence_wind_mps)
     gusts = sorted(wind.gusts, key=lambda g: g.start_s)

@@ -39,6 +39,7 @@ from .vehicle import Quadcopter
 from .vehicles import DEFAULT_VEHICLE, VEHICLES, Loadout, vehicle_spec
 
 DELAY_S = dm.SENSE_DELAY_STEPS / 500.0  # the sensing delay designed for, s (at 500 Hz)
+SLUG_FT3 = 14.59390294 / 0.3048**3  # kg/m³ per slug/ft³
 
 
 @dataclass(frozen=True)
@@ -76,13 +77,19 @@ def _quad(
     )
 
 
-def _hover(q: Quadcopter, u0: float) -> None:
-    q.reset(0.0, 0.0, 500.0, 0.0, 0.0, u0, seed=0)
+ALTITUDE_M = 500.0  # where the plant is identified and the steps are flown (ISA, no wind)
+
+
+def _hover(q: Quadcopter, u0: float, altitude_m: float = ALTITUDE_M) -> None:
+    q.reset(0.0, 0.0, altitude_m, 0.0, 0.0, u0, seed=0)
     q.set_turbulence(0, 0.0)
 
 
-def identify(rate_hz: float = 500.0, vehicle: str = DEFAULT_VEHICLE) -> Plant:
-    """Run the identification experiments in JSBSim on ``vehicle`` and fit the plant."""
+def identify(
+    rate_hz: float = 500.0, vehicle: str = DEFAULT_VEHICLE, altitude_m: float = ALTITUDE_M
+) -> Plant:
+    """Run the identification experiments in JSBSim on ``vehicle`` at ``altitude_m`` (the
+    standard atmosphere there) and fit the plant."""
     from scipy.optimize import curve_fit
 
     q = _quad(rate_hz, vehicle=vehicle)
@@ -95,20 +102,21 @@ def identify(rate_hz: float = 500.0, vehicle: str = DEFAULT_VEHICLE) -> Plant:
     # static thrust curve: the vehicle put back at rest after every step, the motors spinning up
     us, ts = [], []
     for u in np.arange(0.2, 1.0001, 0.1):
-        _hover(q, 0.41)
+        _hover(q, 0.41, altitude_m)
         q.set_motors((u, u, u, u))
         for _ in range(round(0.8 / dt)):
             q.step()
             q.fdm.run_ic()
         us.append(u)
         ts.append(thrust_per_motor())
+    rho = q.fdm["atmosphere/rho-slugs_ft3"] * SLUG_FT3
     A = np.column_stack([np.square(us), us])
     (a, b), *_ = np.linalg.lstsq(A, np.array(ts), rcond=None)
     u0 = Plant(mass_kg=mass, thrust_a_n=float(a), thrust_b_n=float(b)).hover_throttle
 
     def response(pattern, axis, delta, duration):
         """Body rate per unit differential throttle after a step from the hover at rest."""
-        _hover(q, u0)
+        _hover(q, u0, altitude_m)
         q.set_motors([u0 + delta * s for s in pattern])
         w = [0.0]
         for _ in range(round(duration / dt)):
@@ -144,6 +152,7 @@ def identify(rate_hz: float = 500.0, vehicle: str = DEFAULT_VEHICLE) -> Plant:
         k_yaw=round(float(k_yaw), 2),
         k_yaw_0=round(float(k_yaw_0), 2),
         yaw_delay_s=round(float(yaw_delay), 5),
+        air_density_kg_m3=round(float(rho), 4),
     )
 
 
@@ -222,16 +231,19 @@ def fly_hover_step(
     rate_hz: float = 500.0,
     esc_delay_steps: int = 0,
     vehicle: str = DEFAULT_VEHICLE,
+    altitude_m: float = ALTITUDE_M,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A hover at 500 m with the setpoint moved by ``step`` (ENU m), flown in JSBSim as fly()
-    flies it (the controller acting on the state ``SENSE_DELAY_STEPS`` old), the motor commands
-    delayed by ``esc_delay_steps`` more. Returns t (s), position (m, from the start), body rates
-    (rad/s), one row a step."""
+    """A hover at ``altitude_m`` (the standard atmosphere there) with the setpoint moved by
+    ``step`` (ENU m), flown in JSBSim as fly() flies it (the controller acting on the state
+    ``SENSE_DELAY_STEPS`` old), the motor commands delayed by ``esc_delay_steps`` more. Returns
+    t (s), position (m, from the start), body rates (rad/s), one row a step."""
     q = _quad(rate_hz, esc_delay_steps, vehicle)
     c = Controller(plant, gains, q.spec.limits, dt=q.dt)
-    q.reset(0.0, 0.0, 500.0, 0.0, 0.0, plant.hover_throttle, seed=0)
+    c.start_at(altitude_m)
+    q.reset(0.0, 0.0, altitude_m, 0.0, 0.0, c.hover_throttle, seed=0)
     q.set_turbulence(0, 0.0)
-    ref = ReferencePoint((step[0], step[1], 500.0 + step[2]), (0.0,) * 3, (0.0,) * 3, 0.0)
+    z0 = altitude_m
+    ref = ReferencePoint((step[0], step[1], z0 + step[2]), (0.0,) * 3, (0.0,) * 3, 0.0)
     n = round(seconds / q.dt)
     pos, rates = np.empty((n, 3)), np.empty((n, 3))
     seen = [q.state()] * (dm.SENSE_DELAY_STEPS + 1)
@@ -240,7 +252,7 @@ def fly_hover_step(
         q.step()
         s = q.state()
         seen = [*seen[1:], s]
-        pos[k] = (s.x, s.y, s.z - 500.0)
+        pos[k] = (s.x, s.y, s.z - z0)
         rates[k] = (s.p, s.q, s.r)
         if not np.all(np.isfinite(rates[k])) or abs(s.roll) > 1.5 or abs(s.pitch) > 1.5:
             pos[k:], rates[k:] = pos[k], rates[k]  # lost: hold the last values
@@ -249,28 +261,34 @@ def fly_hover_step(
 
 
 def jsbsim_steps(
-    plant: Plant, gains: Gains, rate_hz: float = 500.0, vehicle: str = DEFAULT_VEHICLE
-) -> dict[str, dict[str, float]]:
-    """Overshoot and settling of the full cascade in JSBSim: 5 m climb, 10 m sideways."""
+    plant: Plant, gains: Gains, rate_hz: float = 500.0, vehicle: str = DEFAULT_VEHICLE,
+    altitude_m: float = ALTITUDE_M,
+) -> dict[str, dict[str, float]]:  # fmt: skip
+    """Overshoot and settling of the full cascade in JSBSim at ``altitude_m``: 5 m climb,
+    10 m sideways."""
     out = {}
     for name, (dx, dz) in {
         "position z (5 m climb)": (0.0, 5.0),
         "position xy (10 m sideways)": (10.0, 0.0),
     }.items():
-        t, pos, _ = fly_hover_step(plant, gains, (dx, 0.0, dz), 8.0, rate_hz, 0, vehicle)
+        t, pos, _ = fly_hover_step(
+            plant, gains, (dx, 0.0, dz), 8.0, rate_hz, 0, vehicle, altitude_m
+        )
         out[name] = dm.step_figures(t, pos[:, 0] if dx else pos[:, 2], dx or dz)
     return out
 
 
 def delay_response(
     plant: Plant, gains: Gains, extra_delay_s: float, rate_hz: float = 500.0,
-    vehicle: str = DEFAULT_VEHICLE,
+    vehicle: str = DEFAULT_VEHICLE, altitude_m: float = ALTITUDE_M,
 ):  # fmt: skip
-    """A 2 m sideways step flown with ``extra_delay_s`` of extra ESC delay (whole steps, rounded
-    down): the largest body rate in the first second and in the last two of eight (°/s), and
-    the position error at the end (m)."""
+    """A 2 m sideways step flown at ``altitude_m`` with ``extra_delay_s`` of extra ESC delay
+    (whole steps, rounded down): the largest body rate in the first second and in the last two
+    of eight (°/s), and the position error at the end (m)."""
     n = math.floor(extra_delay_s * rate_hz + 1e-9)
-    t, pos, rates = fly_hover_step(plant, gains, (0.0, 2.0, 0.0), 8.0, rate_hz, n, vehicle)
+    t, pos, rates = fly_hover_step(
+        plant, gains, (0.0, 2.0, 0.0), 8.0, rate_hz, n, vehicle, altitude_m
+    )
     w = np.degrees(np.abs(rates).max(axis=1))
     return {
         "steps": n,

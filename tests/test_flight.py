@@ -7,7 +7,7 @@ import pytest
 
 from flightsim import exits
 from flightsim.controller import Controller, Diagnostics, Gains, Plant
-from flightsim.frames import TangentPlane
+from flightsim.frames import G, TangentPlane
 from flightsim.parts import FlightController, Vehicle, default_controller, make_vehicle
 from flightsim.sim import LIFT_OFF_M, ExitStatus, FlightConfig, fly, fly_scene
 from flightsim.trajectory import (
@@ -122,6 +122,48 @@ def test_a_climb_steeper_than_the_thrust_allows_shows_in_the_log(write_scene):
     lag = np.linalg.norm(log.pos - log.pos_sp, axis=1)
     assert lag.max() > 20.0
     assert log.vel[:, 2].max() < 6.0  # the climb-rate limit holds, the reference runs away
+
+
+PLATEAU = """
+name = "plateau"
+[terrain]
+extent = [400.0, 200.0]
+cell = 20.0
+base = 4000.0
+[mission]
+start = [20.0, 100.0, 20.0]
+goal = [380.0, 100.0, 80.0]
+[weather]
+temperature_c = 15.0
+[vehicle]
+model = "m300class"
+payload_kg = 2.7
+"""
+
+
+def test_at_4000_m_a_loaded_m300class_climbs_with_its_reference_in_the_thin_air(write_scene):
+    """In air of 2/3 the identification's density (4080 m, 15 °C: ISA + 26 K) the collective is
+    the thrust demand through the thrust curve at T·ρ₀/ρ: the vehicle keeps the reference's
+    height in a 45 % climb at 3.4 m/s, its thrust demand clear of the position loop's cap, and
+    holds the hover on the throttle the controller expects there (without the compensation: the
+    height 0.8 m behind, the demand pinned at m·19 m/s², the hover 0.1 of throttle off)."""
+    sc = load_scene(write_scene(PLATEAU))
+    vehicle = make_vehicle(sc)
+    controller = default_controller(vehicle)
+    climb = np.array([[20, 100, 4020], [150, 100, 4080], [380, 100, 4080]], float)
+    log = fly(vehicle, controller, timed_reference(climb), sc, Wind(), seed=0)
+    assert log.status is ExitStatus.COMPLETED, log.message
+    lag = log.pos_sp[:, 2] - log.pos[:, 2]
+    assert np.abs(lag).max() < 0.3, np.abs(lag).max()
+    lim, mass = controller.limits, vehicle.load.mass_kg
+    assert log.thrust_sp_n.max() < mass * (G + lim.accel_up_max_mps2), log.thrust_sp_n.max() / mass
+    level = log.t > log.t[-1] - 3.0  # hovering at the goal
+    air = vehicle.fdm["atmosphere/rho-slugs_ft3"] * 14.59390294 / 0.3048**3
+    assert air / controller.plant.air_density_kg_m3 == pytest.approx(0.66, abs=0.01)
+    sag = np.minimum(1.0, log.battery_v / vehicle.motor_volts)  # what the motors see of the ESCs
+    hover = (log.esc[level] * sag[level, None]).mean()
+    assert hover == pytest.approx(controller.hover_throttle, abs=0.01)
+    assert controller.hover_throttle > controller.plant.hover_throttle + 0.1
 
 
 def test_outcomes_building_terrain_timeout(write_scene):

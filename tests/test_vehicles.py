@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from flightsim.atmosphere import density_kg_m3, temperature_offset_k
 from flightsim.battery import Battery
 from flightsim.exits import ExitStatus
 from flightsim.frames import G, TangentPlane
@@ -109,6 +110,30 @@ def test_real_dem_flies_the_police_drone_and_paper_the_f450():
     assert scene_loadout(load_scene("paper")).spec.name == "f450"
     assert scene_loadout(load_scene("real_dem"), "f450").payload_kg == 0.0
     assert real.mass_kg * G > 0
+
+
+@pytest.mark.parametrize("temperature_c", [None, -20.0, 15.0, 45.0])
+def test_the_controllers_air_is_the_vehicles_at_the_start_and_above_it(temperature_c):
+    """The standard atmosphere offset to the air at the start (``flightsim.atmosphere``) is
+    JSBSim's air there and 1.5 km above it (``atmosphere/delta-T``, set by the vehicle from the
+    same temperature); the controller's hover throttle at the start is the thrust curve's at
+    m·g·ρ₀/ρ there, ρ₀ the air it was identified in."""
+    q = Quadcopter(PLANE, load=Loadout(vehicle_spec("m300class")), air_temperature_c=temperature_c)
+    c, z0 = default_controller(q), 3600.0
+    assert c.air_temperature_c == temperature_c
+    c.start_at(z0)
+    q.reset(0.0, 0.0, z0, 0.0, z0 - 100.0, c.hover_throttle, seed=0)
+    offset = temperature_offset_k(temperature_c, z0)
+    air = []
+    for z in (z0, z0 + 1500.0):
+        q.fdm["ic/h-sl-ft"] = z / 0.3048
+        q.fdm.run_ic()
+        air.append(q.fdm["atmosphere/rho-slugs_ft3"] * 14.59390294 / 0.3048**3)
+        assert density_kg_m3(z, offset) == pytest.approx(air[-1], rel=1e-5), z
+    p = c.plant
+    hover = p.throttle(p.mass_kg * G / 4.0 * p.air_density_kg_m3 / air[0])
+    assert c.hover_throttle == pytest.approx(hover, rel=1e-4)
+    assert c.hover_throttle > p.hover_throttle + 0.05  # thinner air than at 500 m
 
 
 def test_m300class_holds_its_height_at_its_tilt_limit_in_a_20_mps_headwind():

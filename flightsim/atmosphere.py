@@ -1,0 +1,47 @@
+"""The air a vehicle flies in: the standard atmosphere's troposphere, offset in temperature.
+
+What an autopilot knows of the air: its (estimated) altitude and the temperature measured at
+take-off, the standard lapse rate above it (ArduPilot's air-density ratio from baro and
+temperature). It is JSBSim's own model (``FGStandardAtmosphere``) below 11 km: the ISA
+temperature ``T0 − L·h`` at the geopotential height h plus a constant offset (JSBSim's
+``atmosphere/delta-T``, which ``flightsim.vehicle`` sets so that the air at the take-off point has
+the scene's temperature), the pressure hydrostatic in that air from 101325 Pa at sea level; a
+test compares it with JSBSim's density. One ``pow`` a call: the position loop calls it at 100 Hz.
+"""
+
+from __future__ import annotations
+
+T0_K = 288.15  # ISA sea-level temperature
+P0_PA = 101325.0
+LAPSE_K_M = 0.0065
+R_AIR = 287.05287  # J/(kg·K), JSBSim's
+G0 = 9.80665
+EARTH_RADIUS_M = 6356766.0  # JSBSim's, for the geopotential height
+TROPOPAUSE_M = 11000.0
+_EXPONENT = G0 / (R_AIR * LAPSE_K_M)
+
+
+def _geopotential(z_m: float) -> float:
+    return z_m * EARTH_RADIUS_M / (EARTH_RADIUS_M + z_m)
+
+
+def standard_temperature_k(z_m: float) -> float:
+    """The ISA temperature at ``z_m`` (m above sea level), K."""
+    return T0_K - LAPSE_K_M * _geopotential(z_m)
+
+
+def temperature_offset_k(temperature_c: float | None, z_m: float) -> float:
+    """The offset from the ISA that gives air of ``temperature_c`` at ``z_m``; 0 for None (the
+    standard atmosphere itself)."""
+    if temperature_c is None:
+        return 0.0
+    return temperature_c + 273.15 - standard_temperature_k(z_m)
+
+
+def density_kg_m3(z_m: float, offset_k: float = 0.0) -> float:
+    """The air's density at ``z_m`` (m above sea level) in the ISA offset by ``offset_k``; above
+    the troposphere (11 km) its top's (an estimate gone astray keeps the collective real)."""
+    z_m = z_m if z_m < TROPOPAUSE_M else TROPOPAUSE_M
+    t0 = T0_K + offset_k
+    t = t0 - LAPSE_K_M * _geopotential(z_m)
+    return P0_PA * (t / t0) ** _EXPONENT / (R_AIR * t)
