@@ -13,6 +13,7 @@ cascade), in wind, turbulence and over terrain.
     vehicle.py     a JSBSim quadcopter;  aircraft.py  its files read;  models/  our aircraft
     battery.py     the pack;  turbulence.py  low-altitude Dryden and the wind's profile
     controller.py  the cascade;  tuning.py  its identification and design per vehicle
+    atmosphere.py  the air the controller assumes (ISA, offset to the air at the start)
     trajectory.py  curve → timed reference;  frames.py  every frame and unit conversion
 
 May read a :class:`psoba.scene.Scene` (terrain, buildings) and ``psoba.geometry``, never a psoba

@@ -15,6 +15,10 @@ hover, in discrete time at the controller's step:
            yaw: the reaction torque's lead/lag (k_yaw_0 at once, k_yaw steady)
     sensors: the state as the controller gets it, ``SENSE_DELAY_STEPS`` steps old
 
+The plant is the one identified, in its air: the collective is found for the air the vehicle is
+in, so its loop is the same in any air; the torque channels' gain is ρ/ρ₀·T′(u there)/T′(u₀) of
+the model's (0.85 at 4000 m: docs/design.md, "The air").
+
 The loop is broken at ╳, the plant input, with every other loop closed. Margins are given per
 channel at the mixer input (roll, pitch, yaw torque and collective; the linearised axes are
 decoupled, so each channel's loop is exactly the loop at a time with the others closed) and, at

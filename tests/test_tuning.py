@@ -12,7 +12,7 @@ from flightsim import design as dm
 from flightsim.controller import Controller, Gains, Plant
 from flightsim.frames import TangentPlane
 from flightsim.trajectory import ReferencePoint
-from flightsim.tuning import delay_response, design, identify, margins
+from flightsim.tuning import ALTITUDE_M, delay_response, design, identify, margins
 from flightsim.vehicle import Quadcopter, State
 from psoba.errors import InputError
 
@@ -90,19 +90,21 @@ def test_delayed_zero_order_hold_is_exact_for_a_step():
 
 
 def test_the_model_flies_like_the_controller_as_built():
-    """The Controller's own code on the linear plant against the interconnected model."""
+    """The Controller's own code on the linear plant against the interconnected model, in the
+    air the plant was identified in (the collective is found for the air at the state's height)."""
+    h = ALTITUDE_M
     p, g, dt = Plant(), Gains(), 0.002
     plant = ct.interconnect(
         dm.plant_model(p, dt), inplist=[f"esc{i}" for i in range(4)], outlist=list(dm.STATE),
         check_unused=False,
     )  # fmt: skip
     c = Controller(p, g, dt=dt)
-    ref = ReferencePoint((0.0, 0.1, 100.1), (0.0,) * 3, (0.0,) * 3, 0.05)
+    ref = ReferencePoint((0.0, 0.1, h + 0.1), (0.0,) * 3, (0.0,) * 3, 0.05)
     x = np.zeros(plant.nstates)
 
     def state(y):
         rp, rq, rr, roll, pitch, yaw, vx, vy, vz, px, py, pz = y
-        return State(px, py, pz + 100.0, vx, vy, vz, roll, pitch, yaw, rp, rq, rr)
+        return State(px, py, pz + h, vx, vy, vz, roll, pitch, yaw, rp, rq, rr)
 
     n = 1500
     seen = [state(plant.C @ x)] * (dm.SENSE_DELAY_STEPS + 1)
