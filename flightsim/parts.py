@@ -101,7 +101,7 @@ class FlightController(Protocol):
 
     ``diagnostics`` holds what its last step did (setpoints, thrust, limits hit) for the log and
     the exit tests; ``hover_throttle`` is the motor command that holds a hover (the vehicle's
-    spin-up before a start in the air).
+    spin-up before a start in the air: :func:`spin_up`).
     """
 
     dt: float

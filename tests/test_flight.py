@@ -384,6 +384,8 @@ def test_a_gust_blows(write_scene):
         (lambda: Quadcopter(TangentPlane(0, 0), rate_hz=100.0), "500 Hz"),
         (lambda: FlightConfig(log_hz=0.5), "from 1 Hz"),
         (lambda: FlightConfig(goal_tolerance_m=True), "positive"),
+        (lambda: Controller(air_temperature_c=True), "must be a number"),
+        (lambda: Controller(air_temperature_c=math.nan), "must be a number"),
     ],
 )
 def test_bad_input_is_a_value_error(make, match):
