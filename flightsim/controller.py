@@ -33,8 +33,8 @@ if TYPE_CHECKING:
     from .trajectory import ReferencePoint
     from .vehicle import State
 
-
 _INNER = ("step", "_attitude", "_rates_mix")  # a subclass changing one flies in Python
+SPOOL_UP_S = 1.0  # on the gear the collective rises from idle to full over this (PX4: 1 s)
 
 
 @dataclass(frozen=True)
@@ -168,17 +168,14 @@ class Diagnostics:
 
 
 class Controller:
-    """The cascade; a :class:`flightsim.parts.FlightController`.
-
-    ``step`` takes a state (ENU/FLU, :class:`flightsim.vehicle.State`) and a reference point,
-    returns the four ESC inputs; ``diagnostics`` says what the last step did. While
-    ``hold_integrators`` is set (by the flight loop, for a vehicle standing on its gear) no
-    integrator of the cascade moves: the ground, not the loop, holds the vehicle there.
-
-    The collective: the thrust demand through the thrust curve in the vehicle's air (the ISA at
-    the state's altitude offset to ``air_temperature_c``, °C, at the start, as the vehicle's air;
-    None: the ISA), as autopilots scale thrust by the air-density ratio from baro and temperature.
-    """
+    """The cascade; a :class:`flightsim.parts.FlightController`: ``step`` takes a state (ENU/FLU,
+    :class:`flightsim.vehicle.State`) and a reference point, returns the four ESC inputs;
+    ``diagnostics`` says what the last step did. While ``hold_integrators`` is set (by the flight
+    loop, for a vehicle on its gear) no integrator moves (the ground holds the vehicle there) and
+    the collective spools up from idle to full over ``SPOOL_UP_S``. The collective: the thrust
+    demand through the thrust curve in the vehicle's air (the ISA at the state's altitude offset
+    to ``air_temperature_c``, °C, at the start; None: the ISA), as autopilots scale thrust by the
+    air-density ratio from baro and temperature."""
 
     hold_integrators: bool = False
 
@@ -227,7 +224,7 @@ class Controller:
         self.acc_f = [0.0, 0.0, 0.0]
         self.rate_sp = (0.0, 0.0, 0.0)
         self.att_sp = (0.0, 0.0, 0.0)
-        self.thrust_n = self.plant.mass_kg * G
+        self.thrust_n, self._spool = self.plant.mass_kg * G, 0.0  # spool-up share on the gear
         self._offset_k = None  # the air's temperature offset, fixed at the start
         self._thrust_scale = 1.0  # identification's density over the air's
         self.u0 = self.plant.hover_throttle
@@ -322,7 +319,11 @@ class Controller:
         free = asz_c == asz or (asz > asz_c) != (ez > 0) or (ez > 0 and thrust < max_thrust)
         if not held and free:
             iv[2] = min(max(iv2 + g.vel_z_i * ez * dt, -vim), vim)
-        self.u0 = self.plant.throttle(thrust_n * k / 4.0)
+        u0 = self.plant.throttle(thrust_n * k / 4.0)
+        if held:  # on the gear: the motors spool up from rest, not stalled at a hover's command
+            self._spool = cap = min(self._spool + dt / SPOOL_UP_S, 1.0)
+            u0 = min(u0, self._idle + (1.0 - self._idle) * cap)
+        self.u0 = u0
         d = self.diagnostics
         d.tilt_limited = tilt_limited
         d.thrust_limited = thrust > max_thrust or asz_c != asz

@@ -207,3 +207,39 @@ def test_a_20_mps_wind_makes_m300class_unflyable_for_the_wind_not_by_a_crash(tmp
     assert by["crash_or_loss_of_control"]["passed"]  # no crash, no loss of control
     assert not report["flight"]["crashed"] and report["verdict"] != "flyable"
     assert report["flight"]["tilt_limit_frac"] > 0.5
+
+
+SPOOL_SCENE = """
+name = "spool"
+[terrain]
+extent = [300.0, 200.0]
+cell = 5.0
+base = 300.0
+[mission]
+start = [50.0, 100.0, 0.0]
+goal = [250.0, 100.0, 0.0]
+cruise_speed = 8.0
+[airspace]
+min_clearance = 10.0
+[vehicle]
+model = "m300class"
+[sensors]
+profile = "ideal"
+"""
+
+
+def test_a_ground_start_spools_the_motors_up_instead_of_stalling_them(write_scene):
+    """From rest on the gear the collective rises from idle over SPOOL_UP_S (PX4's spool-up): no
+    stall current (a hover's command into stopped motors drew some 650 A from a 12S pack)."""
+    from flightsim.controller import SPOOL_UP_S
+    from validation import pipeline
+
+    o = pipeline.run(load_scene(write_scene(SPOOL_SCENE)), "psoba", 1)
+    log = o.log
+    hover_a = float(np.median(log.battery_a[len(log.t) // 3 : 2 * len(log.t) // 3]))
+    first = log.t <= 2.0 * SPOOL_UP_S
+    assert float(log.battery_a[first].max()) < 4.0 * hover_a
+    assert log.min_battery_voltage_v > 0.95 * float(log.battery_v[0])
+    mean_esc = log.esc[first].mean(axis=1)
+    assert mean_esc[0] < 0.15  # near idle at the start, not a hover's 0.5
+    assert o.verdict == "flyable", [c.id for c in o.checks if not c.passed]
