@@ -68,6 +68,39 @@ def _memfile_from_array(elev: np.ndarray, transform, crs, nodata=None):
     return mem
 
 
+def _npz_cell(value, label: str) -> float:
+    """An .npz DEM's ``cell_m``: one positive finite number (a 0-d array, not a boolean)."""
+    v = np.asarray(value)
+    if not (v.ndim == 0 and v.dtype.kind in "iuf" and math.isfinite(float(v)) and float(v) > 0):
+        shown = repr(v.item()) if v.ndim == 0 else f"an array of shape {v.shape}"
+        raise DemError(
+            f"{label}: 'cell_m' = {shown} must be one positive number of metres "
+            "(the cells' size, the same along x and y)"
+        )
+    return float(v)
+
+
+def _npz_crs(value, label: str):
+    """An .npz DEM's ``crs`` (text PROJ reads: ``EPSG:32616``, WKT, a PROJ string) as a CRS."""
+    rasterio = lazy_rasterio()
+    v = np.asarray(value)
+    text = None
+    if v.ndim == 0 and v.dtype.kind in "US":
+        text = v.item().decode("utf-8", "replace") if v.dtype.kind == "S" else str(v.item())
+    try:
+        if text is None:
+            raise rasterio.errors.CRSError("not a text")
+        with rasterio.Env():  # GDAL's error goes to rasterio's log, not stderr: it is told below
+            return rasterio.crs.CRS.from_user_input(text)
+    except rasterio.errors.CRSError as exc:
+        shown = text if text is not None else f"an array of {v.dtype} and shape {v.shape}"
+        raise DemError(
+            f"{label}: 'crs' = {shown!r} is not a coordinate system ({first_line(exc)}); "
+            "give an EPSG code like 'EPSG:32616', WKT or a PROJ string, or leave 'crs' out "
+            "for a grid in metres"
+        ) from None
+
+
 def _open_npz(data, label: str):
     rasterio = lazy_rasterio()
     from rasterio.transform import from_origin
@@ -88,10 +121,8 @@ def _open_npz(data, label: str):
     elev = elev.astype(np.float32)
     ny, nx = elev.shape
     if "cell_m" in keys:
-        cell = float(np.asarray(data["cell_m"]))
-        if not (math.isfinite(cell) and cell > 0):
-            raise DemError(f"{label}: 'cell_m' = {cell} must be a positive number of metres")
-        crs = str(np.asarray(data["crs"])) if "crs" in keys else None
+        cell = _npz_cell(data["cell_m"], label)
+        crs = _npz_crs(data["crs"], label) if "crs" in keys else None
         transform = from_origin(0.0, ny * cell, cell, cell)
         return _memfile_from_array(elev, transform, crs, nodata=None), crs is None
     if {"xmin", "xmax", "ymin", "ymax"} <= keys:

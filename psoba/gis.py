@@ -17,6 +17,7 @@ lies on the terrain is refused.
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -25,6 +26,7 @@ import numpy as np
 from .dem import local_to_lonlat, lonlat_to_local
 from .errors import InputError, SceneError
 from .polygons import Prism, PrismKind
+from .scene_ranges import scene_range
 from .terrain import Terrain
 
 GIS_FORMATS = "GeoJSON, GeoPackage or Shapefile"
@@ -60,7 +62,6 @@ def place_text(terrain: Terrain, xy) -> str:
 def _read(path: Path, wanted: list[str]):
     """(crs, geometries, {field: values}) of a vector file's first layer."""
     import pyogrio
-    import shapely
     from pyogrio.errors import DataLayerError, DataSourceError, FieldError, GeometryError
 
     label = str(path)
@@ -69,9 +70,11 @@ def _read(path: Path, wanted: list[str]):
     try:
         info = pyogrio.read_info(path)
         fields = [str(f) for f in info["fields"]]
-        meta, _, wkb, data = pyogrio.raw.read(
-            path, columns=[f for f in wanted if f in fields], force_2d=True
-        )
+        with warnings.catch_warnings():  # GDAL's notes (an unclosed ring): refused below
+            warnings.simplefilter("ignore")
+            meta, _, wkb, data = pyogrio.raw.read(
+                path, columns=[f for f in wanted if f in fields], force_2d=True
+            )
     except (DataSourceError, DataLayerError, FieldError, GeometryError, OSError) as exc:
         text = str(exc).strip()
         first = text.splitlines()[0].split("; ")[0].rstrip(".") if text else type(exc).__name__
@@ -79,23 +82,46 @@ def _read(path: Path, wanted: list[str]):
             f"{label}: not a readable GIS file ({first}); give a {GIS_FORMATS} file"
         ) from None
     values = dict(zip((str(f) for f in meta["fields"]), data, strict=True))
-    return info["crs"], fields, shapely.from_wkb(wkb), values
+    return info["crs"], fields, list(wkb), values
 
 
-def _polygons(geoms) -> list[tuple[int, Any]]:
-    """(feature index, polygon) of every polygon and multipolygon part, repeated points removed."""
+# No place on Earth lies farther than this from the origin of any coordinate system (metres,
+# feet or degrees); beyond it a coordinate is garbage, and GEOS would overflow on it.
+_MAX_COORDINATE = 1e9
+_REPAIR = "repair it (QGIS: Fix geometries; shapely: make_valid)"
+
+
+def _polygons(label: str, wkbs) -> list[tuple[int, Any]]:
+    """(feature index, polygon) of every polygon and multipolygon part, repeated points removed.
+    A feature whose geometry is not a valid polygon (a ring not closed, too few points, a
+    coordinate not finite) is refused, naming it."""
     import shapely
+    from shapely.errors import GEOSException
+
+    def bad(i, why):
+        return InputError(f"{label}: feature {i} is not a valid polygon ({why}); {_REPAIR}")
 
     out = []
-    for i, g in enumerate(geoms):
-        if g is None or g.is_empty:
+    for i, w in enumerate(wkbs):
+        if w is None:
             continue
-        parts = g.geoms if hasattr(g, "geoms") else [g]
+        try:
+            g = shapely.from_wkb(w)
+        except GEOSException as exc:
+            raise bad(i, str(exc).split(": ", 1)[-1]) from None
+        if g.is_empty:
+            continue
+        parts = [q for p in getattr(g, "geoms", [g]) for q in getattr(p, "geoms", [p])]
         for part in parts:
-            if part.geom_type == "Polygon" and not part.is_empty:
-                out.append((i, shapely.remove_repeated_points(part)))
-            elif part.geom_type == "MultiPolygon":
-                out += [(i, shapely.remove_repeated_points(q)) for q in part.geoms]
+            if part.geom_type != "Polygon" or part.is_empty:
+                continue
+            xy = shapely.get_coordinates(part)
+            if not (np.isfinite(xy).all() and np.abs(xy).max() <= _MAX_COORDINATE):
+                far = xy[~(np.abs(xy) <= _MAX_COORDINATE).all(axis=1)][0].tolist()
+                raise bad(i, f"a corner at {far} is not a finite coordinate within ±1e9")
+            if not shapely.is_valid(part):
+                raise bad(i, shapely.is_valid_reason(part))
+            out.append((i, shapely.remove_repeated_points(part)))
     return out
 
 
@@ -106,19 +132,24 @@ def _text(v) -> str:
     return str(v)
 
 
-def _attribute(label, values, key, i, what) -> float | None:
-    """Feature i's number under ``key`` (None when the feature leaves it empty)."""
+def _attribute(label, values, key, i, what, name) -> float | None:
+    """Feature i's number under ``key`` (None when the feature leaves it empty), within the
+    range of the scene key it stands for (``buildings.height``, ``no_fly.floor``, …)."""
     v = values[key][i]
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return None
+    rng = scene_range(f"{'buildings' if what == 'height' else 'no_fly'}.{what}")
+    shown = v.item() if isinstance(v, np.generic) else v
+    where = f"{label}: feature {i} ({name}): {key} = {shown!r}"
+    if isinstance(v, bool | np.bool_):
+        raise InputError(f"{where} is a boolean, not a number; give its {what} in metres, {rng}")
     try:
         v = float(v)
     except (TypeError, ValueError):
-        raise InputError(
-            f"{label}: feature {i}: {key} = {v!r} is not a number; give its {what} in metres"
-        ) from None
-    if not math.isfinite(v) or v < 0:
-        raise InputError(f"{label}: feature {i}: {key} = {v} must be a finite number ≥ 0 (metres)")
+        raise InputError(f"{where} is not a number; give its {what} in metres, {rng}") from None
+    if not rng.holds(v):
+        why = f" ({rng.why})" if rng.why else ""
+        raise InputError(f"{where} is outside {rng}{why}; give its {what} in {rng}")
     return v
 
 
@@ -159,7 +190,13 @@ def read_prisms(
     if kind == "building" and height is None and height_key is None:
         height_key = "height"
     keys = [k for k in (height_key, floor_key, ceiling_key, name_key, "name") if k]
-    crs, fields, geoms, values = _read(path, keys)
+    crs, fields, wkbs, values = _read(path, keys)
+    polys = _polygons(label, wkbs)
+    if not polys:
+        others = f"{len(wkbs)} feature(s) of other geometry" if wkbs else "no features at all"
+        raise InputError(
+            f"{label}: holds no polygons ({others}); give polygon or multipolygon features"
+        )
     for what, key in (("height", height_key), ("floor", floor_key), ("ceiling", ceiling_key)):
         if key and key not in fields:
             have = ", ".join(fields) or "none"
@@ -174,18 +211,6 @@ def read_prisms(
             f"{label}: declares no coordinate system; give it one (a .prj beside a Shapefile, "
             "or save it as GeoJSON, which is WGS84)"
         )
-    polys = _polygons(geoms)
-    if not polys:
-        raise InputError(
-            f"{label}: holds no polygons ({len(geoms)} feature(s) of other geometry); "
-            "give polygon or multipolygon features"
-        )
-    for i, poly in polys:
-        if not shapely.is_valid(poly):
-            raise InputError(
-                f"{label}: feature {i} is not a valid polygon ({shapely.is_valid_reason(poly)}); "
-                "repair it (QGIS: Fix geometries; shapely: make_valid)"
-            )
     rings = [[np.asarray(p.exterior.coords)[:-1]] for _, p in polys]
     for r, (_, p) in zip(rings, polys, strict=True):
         r += [np.asarray(h.coords)[:-1] for h in p.interiors]
@@ -215,8 +240,8 @@ def read_prisms(
         name = _text(values[named][i]) if named else ""
         name = name or f"{path.stem} {i}"
 
-        def given(value, key, what, i=i):  # one value for all, or feature i's attribute
-            return value if key is None else _attribute(label, values, key, i, what)
+        def given(value, key, what, i=i, name=name):  # one value for all, or feature i's
+            return value if key is None else _attribute(label, values, key, i, what, name)
 
         if kind == "building":
             tall = given(height, height_key, "height")
@@ -285,6 +310,8 @@ def read_entry(r, base_dir: Path, terrain: Terrain, kind: PrismKind) -> tuple[Pr
     """The prisms of a ``[[buildings]]`` or ``[[no_fly]]`` entry that gives a ``file``
     (``r``: the scene file's reader of the entry; the path is relative to the scene file)."""
     file = r.string("file")
+    if not file.strip():
+        raise r.err("file", "is empty", f"give the path of a {GIS_FORMATS} file")
     opts: dict[str, Any] = {}
     for k in ("height",) if kind == "building" else ("floor", "ceiling"):
         if r.has(k) and r.has(f"{k}_key"):

@@ -175,6 +175,17 @@ def _load_terrain(r: _Reader, base_dir: Path) -> Terrain:
         except InputError as exc:
             raise SceneError(f"{r.file}: {r.where}.dem: {exc}") from None
         r.done()
+        ext, size = RANGES["terrain.extent"], (terrain.width_m, terrain.depth_m)
+        if not all(ext.holds(v) for v in size):  # as a synthetic terrain's extent
+            big = max(size) > ext.high
+            raise r.err(
+                "window" if window else "dem",
+                f"{dem}: its terrain is {size[0]:.6g} m × {size[1]:.6g} m, outside {ext} a side "
+                f"({ext.why})",
+                f"give a window of at most {ext.high:g} m a side"
+                if big
+                else f"give a DEM (or window) of at least {ext.low:g} m a side",
+            )
         return terrain
     extent = r.vector("extent", 2, what="[width, depth] in metres", names=("width", "depth"))
     cell = r.number("cell", 1.0)
@@ -260,7 +271,7 @@ def load_scene(spec: str | Path) -> Scene:
             f"{file}: cannot be read ({exc.strerror}); check the path and its permissions"
         ) from None
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = tomllib.loads(raw.decode("utf-8-sig"))  # a byte-order mark is no syntax error
     except UnicodeDecodeError:
         raise SceneError(f"{file}: not a text file; a scene is a UTF-8 TOML file") from None
     except tomllib.TOMLDecodeError as exc:

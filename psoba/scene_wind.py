@@ -35,13 +35,14 @@ def load_wind(r, file: str) -> Wind:
             f"{sev!r} is not a Milspec severity",
             "give a whole number from 0 (none) to 7",
         )
+    # The reader's own errors already name the file and the key; Wind's checks do not.
+    steady = wr.vector("steady", 3, (0.0, 0.0, 0.0), what="[east, north, up] in m/s", names=_ENU)
+    turbulence_wind = wr.number("turbulence_wind", 10.0 if sev else 0.0)
     try:
         wind = Wind(
-            steady_mps=wr.vector(
-                "steady", 3, (0.0, 0.0, 0.0), what="[east, north, up] in m/s", names=_ENU
-            ),
+            steady_mps=steady,
             turbulence=sev,
-            turbulence_wind_mps=wr.number("turbulence_wind", 10.0 if sev else 0.0),
+            turbulence_wind_mps=turbulence_wind,
             gusts=tuple(gusts),
         )
     except InputError as exc:
