@@ -39,6 +39,7 @@ from .scene import (
     Weather,
     is_number,
 )
+from .scene_ranges import MAX_STANDING_SLOPE_DEG, ON_GROUND_M
 from .scene_wind import load_wind
 from .terrain import Peak, Terrain, synthetic_terrain
 
@@ -178,13 +179,10 @@ def _load_terrain(r: _Reader, base_dir: Path) -> Terrain:
         ext, size = RANGES["terrain.extent"], (terrain.width_m, terrain.depth_m)
         if not all(ext.holds(v) for v in size):  # as a synthetic terrain's extent
             big = max(size) > ext.high
+            fix = f"a window of at most {ext.high:g}" if big else f"a DEM of at least {ext.low:g}"
+            what = f"{dem}: its terrain is {size[0]:.6g} m × {size[1]:.6g} m, outside {ext} a side"
             raise r.err(
-                "window" if window else "dem",
-                f"{dem}: its terrain is {size[0]:.6g} m × {size[1]:.6g} m, outside {ext} a side "
-                f"({ext.why})",
-                f"give a window of at most {ext.high:g} m a side"
-                if big
-                else f"give a DEM (or window) of at least {ext.low:g} m a side",
+                "window" if window else "dem", f"{what} ({ext.why})", f"give {fix} m a side"
             )
         return terrain
     extent = r.vector("extent", 2, what="[width, depth] in metres", names=("width", "depth"))
@@ -226,6 +224,13 @@ def _check_point(file: str, where: str, xyz: np.ndarray, agl: float, scene: Scen
     if agl < 0:
         raise SceneError(
             f"{file}: {where}: {agl} m is below the ground; give a height above ground ≥ 0"
+        )
+    slope = math.degrees(float(t.slope(xyz[None, :2])[0]))
+    if agl < ON_GROUND_M and slope > MAX_STANDING_SLOPE_DEG:
+        raise SceneError(
+            f"{file}: {where}: the ground at ({xyz[0]:.1f}, {xyz[1]:.1f}) slopes {slope:.1f}°, "
+            f"steeper than the {MAX_STANDING_SLOPE_DEG:g}° a vehicle standing on its gear may "
+            "lean (past it, it tips over); move it to flatter ground or raise it off the ground"
         )
     if agl > scene.airspace.ceiling_agl_m:
         raise SceneError(

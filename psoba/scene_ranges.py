@@ -42,6 +42,13 @@ class Range:
 # when read; a reference that takes longer is refused before it is flown (validation.pipeline).
 MAX_FLIGHT_S = 3600.0
 
+# The ground a vehicle can stand on. A start or goal less than ON_GROUND_M above the ground is on
+# it (the flight starts on the gear: flightsim.sim.START_ON_GROUND_M); standing on its gear the
+# vehicle leans as the ground slopes, and on the ground a lean past 30° is a tip-over and a
+# touchdown leaning more a crash (flightsim.exits.TOUCHDOWN_MAX_LEAN_RAD).
+ON_GROUND_M = 0.3
+MAX_STANDING_SLOPE_DEG = 30.0
+
 _XY = Range(-100_000.0, 100_000.0, "m", "within 100 km of the origin, twice the largest extent")
 _AGL = Range(
     0.0,

@@ -7,6 +7,7 @@ cause first, and the checks it cut short say so instead of failing on their own.
 """
 
 import json
+import math
 import os
 import subprocess
 import sys
@@ -333,3 +334,220 @@ def test_a_gates_limit_out_of_its_range_is_refused_before_planning(tmp_path, lim
     for w in words:
         assert w in proc.stderr, (w, proc.stderr)
     assert not out.exists() or not any(out.iterdir())
+
+
+# ------------------------------------------------------------ hostile GIS files, DEMs and scenes
+def strict_read(path, kind="building", **opts):
+    """read_prisms on real_dem's terrain, with every warning an error: one InputError or nothing."""
+    import warnings
+
+    from psoba.gis import read_prisms
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        return read_prisms(path, jacksboro_terrain(), kind, **opts)
+
+
+def jacksboro_terrain():
+    from psoba.scene import load_scene
+
+    if not hasattr(jacksboro_terrain, "t"):
+        jacksboro_terrain.t = load_scene("real_dem").terrain
+    return jacksboro_terrain.t
+
+
+def ring_lonlat(xy):
+    from psoba.dem import local_to_lonlat
+
+    return [[float(a), float(b)] for a, b in local_to_lonlat(jacksboro_terrain(), np.array(xy))]
+
+
+SQUARE_M = [(4000.0, 2000.0), (4100.0, 2000.0), (4100.0, 2100.0), (4000.0, 2100.0)]
+
+
+def geojson(tmp_path, rings, **props) -> Path:
+    path = tmp_path / "x.geojson"
+    feats = [
+        {
+            "type": "Feature",
+            "properties": props,
+            "geometry": {"type": "Polygon", "coordinates": [r]},
+        }
+        for r in rings
+    ]
+    # json writes NaN as NaN, which GDAL's GeoJSON reader takes
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    return path
+
+
+def test_a_gis_ring_that_is_not_a_polygon_is_refused_naming_the_feature(tmp_path):
+    from psoba.errors import InputError
+
+    good = ring_lonlat(SQUARE_M)
+    nan = [[float("nan"), good[0][1]], *good[1:], [float("nan"), good[0][1]]]
+    mid_nan = [good[0], [float("nan"), good[1][1]], *good[2:], good[0]]
+    for ring in (good, nan, mid_nan, [good[0]] * 4):  # not closed, NaN corners, one point
+        path = geojson(tmp_path, [[*ring_lonlat(SQUARE_M[:1]), *ring_lonlat(SQUARE_M[:1])], ring])
+        with pytest.raises(
+            InputError, match=r"x\.geojson: feature \d is not a valid polygon \("
+        ) as e:
+            strict_read(path, height=5.0)
+        assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize(
+    ("kind", "props", "words"),
+    [
+        ("building", {"height": 1e30}, "height = 1e+30 is outside [0.1, 1000] m"),
+        ("building", {"height": 1001.0}, "height = 1001.0 is outside [0.1, 1000] m"),
+        ("building", {"height": True}, "height = True is a boolean, not a number"),
+        ("building", {"height": -5.0}, "height = -5.0 is outside [0.1, 1000] m"),
+        ("no_fly", {"floor": 1e300, "ceiling": 1e301}, "floor = 1e+300 is outside [0, 10000] m"),
+        ("no_fly", {"ceiling": 1e301}, "ceiling = 1e+301 is outside [0.1, 10000] m"),
+        ("no_fly", {"floor": False}, "floor = False is a boolean"),
+    ],
+)
+def test_gis_attributes_keep_the_toml_keys_ranges(tmp_path, kind, props, words):
+    from psoba.errors import InputError
+
+    path = geojson(tmp_path, [[*ring_lonlat(SQUARE_M), ring_lonlat(SQUARE_M)[0]]], **props)
+    keys = {"height_key": "height"} if kind == "building" else {}
+    keys |= {f"{k}_key": k for k in props if k != "height"}
+    with pytest.raises(InputError) as e:
+        strict_read(path, kind, **keys)
+    assert "feature 0" in str(e.value) and words in str(e.value), str(e.value)
+
+
+def test_gis_coordinates_out_of_any_crs_are_refused_without_warnings(tmp_path):
+    from psoba.errors import InputError
+
+    ring = ring_lonlat(SQUARE_M)
+    ring = [[1e300, 1e300], *ring[1:], [1e300, 1e300]]
+    with pytest.raises(InputError, match=r"feature 0 is not a valid polygon \(a corner at"):
+        strict_read(geojson(tmp_path, [ring]), height=5.0)
+
+
+def test_an_empty_feature_collection_holds_no_polygons(tmp_path):
+    from psoba.errors import InputError
+
+    path = tmp_path / "x.geojson"
+    path.write_text('{"type": "FeatureCollection", "features": []}')
+    with pytest.raises(InputError, match=r"x\.geojson: holds no polygons \(no features at all\)"):
+        strict_read(path)
+
+
+NPZ_SCENE = """
+name = "npz"
+[terrain]
+dem = "dem.npz"
+[mission]
+start = [50.0, 50.0, 5.0]
+goal = [300.0, 300.0, 10.0]
+"""
+
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (
+            {"cell_m": np.array([10.0, 10.0])},
+            "'cell_m' = an array of shape (2,) must be one positive",
+        ),
+        ({"cell_m": "ten"}, "'cell_m' = 'ten' must be one positive number"),
+        ({"cell_m": True}, "'cell_m' = True must be one positive number"),
+        (
+            {"cell_m": 10.0, "crs": "EPSG:999999"},
+            "'crs' = 'EPSG:999999' is not a coordinate system",
+        ),
+        ({"cell_m": 10.0, "crs": "hello"}, "'crs' = 'hello' is not a coordinate system"),
+        ({"cell_m": 1e6}, "its terrain is 5.9e+07 m × 4.9e+07 m, outside [1, 50000] m a side"),
+        ({"cell_m": 1e-6}, "outside [1, 50000] m a side"),
+    ],
+)
+def test_a_bad_npz_dem_is_one_line(tmp_path, extra, words):
+    from psoba.errors import InputError
+    from psoba.scene import load_scene
+
+    np.savez(tmp_path / "dem.npz", elevation=np.full((50, 60), 100.0), **extra)
+    (tmp_path / "s.toml").write_text(NPZ_SCENE)
+    with pytest.raises(InputError) as e:
+        load_scene(tmp_path / "s.toml")
+    assert "dem.npz" in str(e.value) and words in str(e.value), str(e.value)
+
+
+def test_an_unknown_npz_crs_at_the_command_line_is_one_line(tmp_path):
+    np.savez(
+        tmp_path / "dem.npz", elevation=np.full((50, 60), 100.0), cell_m=10.0, crs="EPSG:999999"
+    )
+    proc = validate(["--scene", scene_file(tmp_path, NPZ_SCENE), "--describe"], tmp_path)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith("validate: error: ") and "'crs' = 'EPSG:999999'" in proc.stderr
+
+
+SLOPE = """
+name = "slope"
+[terrain]
+extent = [200.0, 200.0]
+[[terrain.peaks]]
+center = [20.0, 120.0]
+height = {height}
+spread = [1000.0, 120.0]
+[mission]
+start = [20.0, 20.0, {start_agl}]
+goal = [180.0, 170.0, {goal_agl}]
+cruise_speed = 5.0
+[airspace]
+ceiling_agl = 60.0
+min_clearance = 2.0
+"""
+
+
+def test_a_start_or_goal_on_ground_too_steep_to_stand_on_is_refused(tmp_path):
+    from psoba.errors import SceneError
+    from psoba.scene import load_scene
+    from psoba.scene_ranges import MAX_STANDING_SLOPE_DEG
+
+    def scene(**kw):
+        (tmp_path / "s.toml").write_text(SLOPE.format(**kw))
+        return tmp_path / "s.toml"
+
+    # the start's ground slopes 46°, then 35°: both steeper than a vehicle may lean
+    for height, degrees in ((150.0, "46.2°"), (100.0, "34.")):
+        with pytest.raises(
+            SceneError, match=r"mission\.start: the ground at \(20\.0, 20\.0\) slopes"
+        ) as e:
+            load_scene(scene(height=height, start_agl=0.0, goal_agl=10.0))
+        assert degrees in str(e.value) and f"{MAX_STANDING_SLOPE_DEG:g}°" in str(e.value)
+    # the same start 1 m up, off the ground, and gentler ground are fine
+    load_scene(scene(height=150.0, start_agl=1.0, goal_agl=10.0))
+    s = load_scene(scene(height=40.0, start_agl=0.0, goal_agl=10.0))
+    assert math.degrees(float(s.terrain.slope(np.array(s.mission.start_m[:2])))) < 30.0
+    # a goal on the ground is a landing there: the same rule
+    with pytest.raises(SceneError, match=r"mission\.goal: the ground at"):
+        load_scene(scene(height=-150.0, start_agl=5.0, goal_agl=0.0))
+
+
+def test_wind_errors_name_the_file_once_and_a_byte_order_mark_is_read(tmp_path):
+    from psoba.errors import SceneError
+    from psoba.scene import load_scene
+
+    text = FLAT.format(name="w", width=80.0, cell=1.0, goal_x=55.0, cruise=3.0)
+    path = tmp_path / "w.toml"
+    path.write_text(text + "[wind]\nsteady = [100.0, 0.0, 0.0]\n")
+    with pytest.raises(SceneError) as e:
+        load_scene(path)
+    assert str(e.value).count("w.toml") == 1 and "wind.steady: east 100 is outside" in str(e.value)
+    path.write_bytes(b"\xef\xbb\xbf" + text.encode())
+    assert load_scene(path).name == "w"
+
+
+def test_an_empty_gis_file_name_is_refused_as_empty(tmp_path):
+    from psoba.errors import SceneError
+    from psoba.scene import load_scene
+
+    text = (ROOT / "psoba" / "scenes" / "real_dem.toml").read_text()
+    for f in (ROOT / "psoba" / "scenes").glob("real_dem_*.geojson"):
+        (tmp_path / f.name).write_text(f.read_text())
+    (tmp_path / "geo.toml").write_text(text + '\n[[buildings]]\nfile = ""\n')
+    with pytest.raises(SceneError, match=r"buildings\[\d\]\.file: is empty; give the path of a"):
+        load_scene(tmp_path / "geo.toml")
