@@ -302,8 +302,8 @@ def fly(
             run()
             fcs.set_power(0.0)
         # ------------------------------------------------ exits: contacts every physics step, control at CHECK_HZ
-        if not airborne:
-            airborne = took_off(clear)
+        if not airborne:  # the footprint clear of the ground too (the uphill rotor on a slope)
+            airborne = took_off(clear) and not contact.touching(state, h, vehicle.on_ground())
         if clear < contact.near_m:
             exit_ = contact(t, state, h, vehicle.on_ground(), airborne)
         if exit_ is None and n == 1 and state.z <= top:  # a whole tick: none within reach

@@ -294,3 +294,39 @@ def test_a_vehicle_may_end_low_anywhere_the_goal_check_accepts(write_scene):
     low = footprint_clearance(FP, hover.terrain, under, np.zeros((1, 3)), np.array([300.0]))
     assert low[0] < flown_required_clearance(hover, under, d, FP)[0]
     assert low[0] >= flown_required_clearance(hover, under, d, FP, a)[0] + a - 0.011
+
+
+SLOPE = """
+name = "slope"
+[terrain]
+extent = [200.0, 200.0]
+cell = 1.0
+[[terrain.peaks]]
+center = [20.0, 120.0]
+height = 50.0
+spread = [1000.0, 120.0]
+[mission]
+start = [20.0, 20.0, 0.0]
+goal = [180.0, 170.0, 10.0]
+cruise_speed = 5.0
+[airspace]
+ceiling_agl = 60.0
+min_clearance = 2.0
+[vehicle]
+model = "m300class"
+[sensors]
+profile = "ideal"
+"""
+
+
+def test_a_take_off_from_a_slope_is_not_a_landing(write_scene):
+    """Lifting off a 19° slope, the m300class's uphill rotor is within its radius of the ground
+    after the centre has risen 0.5 m: the flight is airborne only once the footprint is clear."""
+    from validation import pipeline
+
+    sc = load_scene(write_scene(SLOPE))
+    xy = np.array([[20.0, 19.5], [20.0, 20.5]])
+    assert math.degrees(math.atan(abs(float(np.diff(sc.terrain.height(xy))[0])))) > 18.0
+    o = pipeline.run(sc, "psoba", 1)
+    assert o.log.status is ExitStatus.COMPLETED, o.log.message
+    assert o.verdict == "flyable", [c.id for c in o.checks if not c.passed]
