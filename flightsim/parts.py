@@ -118,7 +118,8 @@ class FlightController(Protocol):
 
 
 def scene_plane(scene: Scene) -> TangentPlane:
-    """The tangent plane at the scene's local origin (its DEM's, or DEFAULT_ORIGIN if synthetic)."""
+    """The map between local metres and JSBSim's geodetic position (``TangentPlane``) about the
+    scene's local origin (its DEM's, or DEFAULT_ORIGIN if synthetic)."""
     t = scene.terrain
     if t.crs:
         from psoba.dem import local_to_lonlat
@@ -147,8 +148,8 @@ def make_vehicle(
     verbose: bool = False,
     load: Loadout | None = None,
 ) -> Quadcopter:
-    """The scene's vehicle (``load``, default :func:`scene_loadout`) placed on the scene's
-    tangent plane, stepped at ``rate_hz`` (None: the vehicle's own, ``VehicleSpec.rate_hz``), in
+    """The scene's vehicle (``load``, default :func:`scene_loadout`) placed through the scene's
+    geodetic map (:func:`scene_plane`), stepped at ``rate_hz`` (None: the vehicle's own, ``VehicleSpec.rate_hz``), in
     the scene's air temperature (``[weather]``)."""
     return Quadcopter(
         scene_plane(scene), rate_hz, verbose=verbose, load=load or scene_loadout(scene),
