@@ -25,6 +25,7 @@ SIGTERM, 129 SIGHUP. A closed or full standard output is not a failure of the ru
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
@@ -51,6 +52,7 @@ from .process import (
     guarded_streams,
     interrupt_status,
     interrupt_words,
+    raise_if_signalled,
     signals_raise,
 )
 
@@ -125,6 +127,71 @@ def check_outputs(args, scene_name: str, out: Path) -> None:
         check_output_file(Path(args.junit), "--junit", {out / n: f"its {n}" for n in names})
 
 
+def _part(path: Path) -> Path:
+    """The temporary name a file is written under beside its place before it is moved there."""
+    return path.with_name(f".{path.name}.{os.getpid()}.part")
+
+
+@contextlib.contextmanager
+def _writing(flag: str, given: str):
+    """An OSError while writing the file of ``flag`` as an InputError naming it."""
+    try:
+        yield
+    except OSError as exc:
+        raise InputError(
+            f"{flag} {given} cannot be written ({exc.strerror or exc}: {exc.filename or given}); "
+            f"give another {flag}"
+        ) from None
+
+
+def _probe(path: Path, flag: str) -> None:
+    """Make ``path``'s folder and create (then remove) its temporary file there: what only the
+    file system can say (a read-only mount, /proc) is found before any work is done."""
+    part = _part(path)
+    with _writing(flag, str(path)):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        os.close(os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644))
+        part.unlink()
+
+
+def stale_outputs(out: Path, scene_name: str, staged: list[Path]) -> list[str]:
+    """The files in ``out`` an earlier run wrote that this run does not (an old recording, a
+    mission.plan, a dossier.html beside the new report would be taken for this run's)."""
+    names = planned_outputs(out, scene_name, True, True)[0]
+    try:  # the recording of an earlier run of another scene
+        earlier = json.loads((out / "report.json").read_text(encoding="utf-8"))["scene"]["name"]
+        check_name(earlier, "", "")
+        names.append(f"{earlier}.rrd")
+    except (OSError, ValueError, KeyError, TypeError, InputError):
+        pass
+    written = {f.name for f in staged}
+    return [n for n in dict.fromkeys(names) if n not in written and (out / n).is_file()]
+
+
+def commit_outputs(
+    out: Path, staged: list[Path], stale: list[str], junit_part: Path | None, junit: str | None
+) -> None:
+    """Move the staged files (report.json the last of them) into ``out`` and remove the stale
+    ones; called inside validation.process.deferred_signals, so that a signal does not stop it
+    half way. report.json, which says a run is complete, goes first and comes back last: a
+    process killed on the way (SIGKILL) leaves a folder no report claims."""
+    if junit_part is not None:
+        with _writing("--junit", junit):
+            os.replace(junit_part, junit)
+    try:
+        (out / "report.json").unlink(missing_ok=True)
+        for f in staged[:-1]:
+            os.replace(f, out / f.name)
+        for name in stale:
+            (out / name).unlink(missing_ok=True)
+        os.replace(staged[-1], out / "report.json")
+    except OSError as exc:
+        raise InputError(
+            f"the outputs could not be moved into place ({exc.strerror or exc}: "
+            f"{exc.filename or out}); give another --out"
+        ) from None
+
+
 def replan_run(args, scene, params, wind, limits, load, sensors, bars):
     """The run (validation.replan: with up to --replan K replans), or with
     --replay-dispersion K the replay of a dispersed flight of the first plan."""
@@ -158,8 +225,9 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _command(argv: list[str]) -> int:
-    stage = None
+    stage = junit_part = None
     bars = None
+    staged: list[Path] = []
     done = False  # the outputs are in place
     try:
         if argv and argv[0] in SUBCOMMANDS:  # validate campaign | compare | dossier: <name>_main
@@ -197,7 +265,14 @@ def _command(argv: list[str]) -> int:
         from flightsim.vehicles import check_loads
 
         from .dossier_provenance import command_line
-        from .gates import compare_baseline, evaluate_gates, load_baseline, load_gates, write_junit
+        from .gates import (
+            check_baseline,
+            compare_baseline,
+            evaluate_gates,
+            junit_text,
+            load_baseline,
+            load_gates,
+        )
 
         load = scene_loadout(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
         check_loads(load.spec.name)
@@ -208,8 +283,13 @@ def _command(argv: list[str]) -> int:
         limits = gates.fly_limits(own) if gates else own
         base_probe = {"scene": {"name": scene.name}}
         baseline = load_baseline(args.baseline, base_probe) if args.baseline else None
+        tolerances = gates.tolerances if (gates and gates.tolerances) else None
+        if baseline is not None:  # a metric it cannot be compared on: refused, not left out
+            check_baseline(args.baseline, baseline, tolerances)
         out = Path(args.out) if args.out else dispersions.default_out(args, scene.name)
         check_outputs(args, scene.name, out)
+        if args.junit:
+            _probe(Path(args.junit), "--junit")  # a folder that cannot really be written in
         stage = staging(out)
         if not args.quiet:
             print(scene_summary(scene, wind, sensors))
@@ -220,22 +300,19 @@ def _command(argv: list[str]) -> int:
         report["provenance"].update(command_line(argv))  # the arguments as given
         gate_results = evaluate_gates(report, gates) if gates else []
         if baseline is not None:
-            gate_results += compare_baseline(
-                report, baseline, gates.tolerances if (gates and gates.tolerances) else None
-            )
+            gate_results += compare_baseline(report, baseline, tolerances)
         report["gates"] = [g.as_dict() for g in gate_results]
         ok = outcome.verdict == "flyable" and all(g.passed for g in gate_results)
         ok = ok and dispersions.dispersions_ok(outcome) and replan.ok(outcome)
         report["exit_code"] = EXIT_OK if ok else EXIT_FAIL
         # ------------------------------------------------------------ write, then move into place
-        staged = []
         try:
             if not args.no_recording and outcome.log is not None:
                 from .recording import write_recording
 
                 staged.append(write_recording(stage / f"{scene.name}.rrd", outcome))
             from .dossier import run_files
-            from .exports import remove_stale_exports, write_exports
+            from .exports import write_exports
 
             exported = write_exports(stage, outcome)  # a georeferenced scene's mission and maps
             staged += exported
@@ -243,23 +320,23 @@ def _command(argv: list[str]) -> int:
             rp = stage / "report.json"
             rp.write_text(json.dumps(report, indent=2, allow_nan=False) + "\n", encoding="utf-8")
             staged.append(rp)
-            with deferred_signals():
-                if args.junit:
-                    Path(args.junit).parent.mkdir(parents=True, exist_ok=True)
-                    write_junit(
-                        args.junit, f"validate.{scene.name}", list(outcome.checks) + gate_results
-                    )
-                for f in staged:  # report.json last: it is what says the run is complete
-                    os.replace(f, out / f.name)
-                remove_stale_exports(out, exported)
-                if not args.dossier:  # an earlier run's dossier is not this report's
-                    (out / "dossier.html").unlink(missing_ok=True)
-                done = True
         except OSError as exc:
             raise InputError(
                 f"the outputs could not be written ({exc.strerror or exc}: "
                 f"{exc.filename or out}); free some space or give another --out"
             ) from None
+        if args.junit:
+            junit = Path(args.junit)
+            junit_part = _part(junit)
+            checks = list(outcome.checks) + gate_results
+            with _writing("--junit", args.junit):
+                junit_part.write_text(junit_text(f"validate.{scene.name}", checks), "utf-8")
+        raise_if_signalled()  # a signal whose exception a finaliser swallowed: nothing is moved
+        with deferred_signals():  # all of it, then a signal that came on the way
+            commit_outputs(
+                out, staged, stale_outputs(out, scene.name, staged), junit_part, args.junit
+            )
+            done = True
         shutil.rmtree(stage, ignore_errors=True)
         stage = None
         if not args.quiet:
@@ -289,6 +366,7 @@ def _command(argv: list[str]) -> int:
                 print(f"exported   {', '.join(f.name for f in exported)} in {out}")
             if args.dossier:
                 print(f"dossier    {out / 'dossier.html'}")
+        raise_if_signalled()
         return EXIT_OK if ok else EXIT_FAIL
     except InputError as exc:
         print(f"validate: error: {exc}", file=sys.stderr)
@@ -302,6 +380,8 @@ def _command(argv: list[str]) -> int:
             bars.close()
         if stage is not None:
             shutil.rmtree(stage, ignore_errors=True)
+        if junit_part is not None:
+            junit_part.unlink(missing_ok=True)
 
 
 def main_entry() -> None:

@@ -16,8 +16,33 @@ class UsageError(InputError):
 
 
 class Parser(argparse.ArgumentParser):
+    """argparse's parser with one-line errors; an empty value ("") is refused for every option
+    and argument (each names a file, a folder or a name, where an empty one is no choice)."""
+
     def error(self, message: str):  # one line, exit 2, through main()
         raise UsageError(f"{message} (see '{self.prog} --help')")
+
+    def parse_known_args(self, args=None, namespace=None):
+        ns, extra = super().parse_known_args(args, namespace)
+        for action in self._actions:
+            value = getattr(ns, action.dest, None)
+            if "" in (value if isinstance(value, list) else [value]):
+                flag = "/".join(action.option_strings) or action.metavar or action.dest
+                give = action.metavar or "a value"
+                self.error(f'argument {flag}: an empty value (""); give {give}')
+        return ns, extra
+
+
+class Either(argparse.BooleanOptionalAction):
+    """``--X`` / ``--no-X``: the two refuse each other (the last of them would win silently)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        seen = f"_given_{self.dest}"
+        earlier = getattr(namespace, seen, None)
+        if earlier is not None and earlier != option_string:
+            parser.error(f"argument {option_string}: not allowed with argument {earlier}")
+        setattr(namespace, seen, option_string)
+        super().__call__(parser, namespace, values, option_string)
 
 
 # The range of every numeric flag (low, high, what to give): checked when the flag is read.
@@ -111,14 +136,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--pop", type=int, default=100, metavar="N", help="population (default 100, the paper's)"
     )
-    p.add_argument(
+    budget = p.add_mutually_exclusive_group()  # --iterations N | --evaluations N
+    budget.add_argument(
         "--iterations",
         type=int,
         default=50,
         metavar="N",
         help="optimiser iterations (default 50, the paper's)",
     )
-    p.add_argument(
+    budget.add_argument(
         "--evaluations",
         type=int,
         metavar="N",

@@ -34,6 +34,7 @@ turns unflyable always fails. A baseline tolerance on a metric without a directi
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from dataclasses import dataclass
@@ -273,6 +274,13 @@ def load_gates(path: str | Path) -> Gates:
         raise InputError(
             f"{file}: unknown table [{sorted(unknown)[0]}]; a gates file has [limits], [gates] and [baseline]"
         )
+    for table, value in data.items():
+        if not isinstance(value, dict):
+            shape = "an array of tables" if isinstance(value, list) else f"{value!r}"
+            raise InputError(
+                f"{file}: {table} is {shape}, not a table; write it as [{table}] with one "
+                "key = value a line under it"
+            )
     limits = data.get("limits", {})
     for k in limits:
         if k not in FlyLimits.names():
@@ -352,6 +360,40 @@ def load_baseline(path: str | Path, report: dict) -> dict:
     return base
 
 
+def check_baseline(
+    path: str | Path, base: dict, tolerances: dict[str, Tolerance] | None = None
+) -> None:
+    """Raise InputError unless the baseline holds a number for every metric compared: every one
+    of ``tolerances`` (a gates file's [baseline]) or, with the default :data:`TOLERANCES`, every
+    one its run measured (a report holds ``null`` for what its run did not measure: a flight not
+    flown, the clearance where there are no obstacles). A metric is never left out unsaid."""
+    for name in tolerances or TOLERANCES:
+        v: object = base
+        why = None
+        for i, part in enumerate(name.split(".")):
+            if v is None and tolerances is None:
+                break  # a section the baseline's run did not measure: "flight": null
+            if not isinstance(v, dict):
+                held = json.dumps(v)[:40]
+                why = f"{'.'.join(name.split('.')[:i])} is {held}, not a section"
+                break
+            if part not in v:
+                why = "the baseline lacks it"
+                break
+            v = v[part]
+        else:
+            if value_of(v) is not None or (v is None and tolerances is None):
+                continue
+            why = f"it holds {json.dumps(v)[:40]}"
+        if why is None:
+            continue
+        fix = "remove its tolerance from the gates file" if tolerances else "regenerate it"
+        raise InputError(
+            f'{path}: the baseline has no number for "{name}" ({why}); give a baseline report '
+            f"that measured it, or {fix}"
+        )
+
+
 def compare_baseline(
     report: dict, base: dict, tolerances: dict[str, Tolerance] | None = None
 ) -> list[CheckResult]:
@@ -374,8 +416,20 @@ def compare_baseline(
 
 
 def write_junit(path: str | Path, suite: str, results: list[CheckResult]) -> Path:
-    """JUnit XML with one test case per check and gate, written atomically."""
+    """JUnit XML with one test case per check and gate (:func:`junit_text`), written atomically."""
     path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
+    try:
+        tmp.write_text(junit_text(suite, results), encoding="utf-8")
+        os.replace(tmp, path)
+    finally:
+        if tmp.exists():
+            tmp.unlink()
+    return path
+
+
+def junit_text(suite: str, results: list[CheckResult]) -> str:
+    """JUnit XML with one test case per check and gate."""
     failures = sum(not c.passed for c in results)
     lines = [
         '<?xml version="1.0" encoding="UTF-8"?>',
@@ -392,11 +446,4 @@ def write_junit(path: str | Path, suite: str, results: list[CheckResult]) -> Pat
             )
         lines.append("  </testcase>")
     lines.append("</testsuite></testsuites>")
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.part")
-    try:
-        tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
-    return path
+    return "\n".join(lines) + "\n"

@@ -7,7 +7,8 @@ Signals
     all alike, and the command exits 128 + the signal's number (130, 143, 129). A signal that
     whoever started the command ignores (``nohup`` ignores SIGHUP) stays ignored.
     :func:`deferred_signals` holds them back while outputs are moved into place, so that a run
-    is either wholly in place or not at all.
+    is either wholly in place or not at all. A signal whose exception was lost (raised inside a
+    finaliser, which Python only prints) is still noted: :func:`raise_if_signalled` raises it.
 
 Streams
     Standard output is the summary for people; the run's results are its files and exit status.
@@ -60,41 +61,77 @@ def _in_main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
+_received: list[int] = []  # the signals raise_on_signal's handler was called for, this command
+
+
+def raise_if_signalled() -> None:
+    """Raise :class:`Interrupted` if a signal came whose exception was lost: raised inside a
+    finaliser (``__del__``) or a callback that swallows exceptions, it never reached the command."""
+    if _received:
+        raise Interrupted(_received[0])
+
+
 @contextlib.contextmanager
 def signals_raise() -> Iterator[None]:
-    """While inside, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`; restored after."""
+    """While inside, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`; restored after.
+    Each is also noted, for :func:`raise_if_signalled`."""
     if not _in_main_thread():
         yield
         return
 
     def handler(signum, frame):
+        _received.append(signum)
         raise Interrupted(signum)
 
+    _received.clear()
     previous = {}
-    for s in HANDLED:
-        old = signal.getsignal(s)
-        if old == signal.SIG_IGN:
-            continue
-        previous[s] = old
-        signal.signal(s, handler)
     try:
+        for s in HANDLED:
+            old = signal.getsignal(s)
+            if old == signal.SIG_IGN:
+                continue
+            previous[s] = old
+            signal.signal(s, handler)
         yield
     finally:
         for s, old in previous.items():
             signal.signal(s, old if old is not None else signal.SIG_DFL)
+        _received.clear()
 
 
 @contextlib.contextmanager
 def deferred_signals() -> Iterator[None]:
-    """Hold SIGINT, SIGTERM and SIGHUP back while inside; one that came is handled on leaving."""
-    if not (hasattr(signal, "pthread_sigmask") and _in_main_thread()):
+    """Hold SIGINT, SIGTERM and SIGHUP back while inside; one that came is raised on leaving,
+    as :class:`Interrupted`, once everything inside is done.
+
+    A signal whose handler is Python's (:func:`signals_raise`'s) is only noted inside: the
+    handler runs in place of it, also for a signal that had already reached the process and
+    whose handler was about to run. Those left to the system's default action are blocked
+    (``pthread_sigmask``) and act on leaving."""
+    if not _in_main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, HANDLED)
+    got: list[int] = []
+    previous = {}
+    blocked = None
     try:
+        for s in HANDLED:
+            old = signal.getsignal(s)
+            if callable(old):
+                previous[s] = old
+                signal.signal(s, lambda signum, frame: got.append(signum))
+        rest = [s for s in HANDLED if s not in previous]
+        if rest and hasattr(signal, "pthread_sigmask"):
+            blocked = signal.pthread_sigmask(signal.SIG_BLOCK, rest)
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        if blocked is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        for s, old in previous.items():
+            signal.signal(s, old)
+        _received.extend(got[:1])
+    if got:
+        raise Interrupted(got[0])
 
 
 # ------------------------------------------------------------------ streams
