@@ -1,7 +1,9 @@
 """The validate command: the scene summary, and one-line errors with exit status 2."""
 
+import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -291,3 +293,99 @@ def test_the_summary_names_the_weather_flown_when_wind_replaces_the_scenes(tmp_p
     weather = next(line for line in out.splitlines() if line.startswith("weather"))
     assert code != 2 and (tmp_path / "run" / "report.json").exists()  # the run went through
     assert "12 m/s from the west (from --wind; the scene's: calm)" in weather
+
+
+SMALL_RUN = [
+    "--scene",
+    "paper",
+    "--pop",
+    "10",
+    "--iterations",
+    "5",
+    "--nodes",
+    "8",
+    "--replan",
+    "0",
+]
+
+
+def _refused_before_planning(argv, capsys, monkeypatch, *fragments):
+    """Exit 2 with one line holding ``fragments``, and no planning started."""
+    from validation import cli
+
+    def no_planning(*a, **k):
+        raise AssertionError("the run was planned before its input was refused")
+
+    monkeypatch.setattr(cli, "replan_run", no_planning)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for f in fragments:
+        assert f in err, err
+
+
+@pytest.mark.parametrize(
+    "option", ["--baseline", "--gates", "--junit", "--vehicle", "--out", "--sensors", "--scene"]
+)
+def test_an_empty_value_is_refused_not_ignored(option, tmp_path, capsys, monkeypatch):
+    argv = [*SMALL_RUN, "--out", str(tmp_path / "o"), option, ""]
+    _refused_before_planning(argv, capsys, monkeypatch, f"argument {option}", "empty value")
+
+
+def test_empty_values_are_refused_by_the_other_commands_too(tmp_path, capsys):
+    for argv in (
+        ["campaign", "--scene", "paper", "--out", ""],
+        ["campaign", "--scene", "paper", "--gates", ""],
+        ["compare", str(tmp_path), str(tmp_path), "--gates", ""],
+        ["compare", "", str(tmp_path)],
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert "empty value" in err and err.count("\n") == 1, (argv, err)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["--iterations", "2", "--evaluations", "300"], ("--evaluations", "--iterations")),
+        (["--evaluations", "300", "--iterations", "2"], ("--iterations", "--evaluations")),
+        (["campaign", "--scene", "paper", "--fly", "--no-fly"], ("--no-fly", "--fly")),
+        (["campaign", "--scene", "paper", "--no-fly", "--fly"], ("--fly", "--no-fly")),
+    ],
+)
+def test_alternatives_refuse_each_other(argv, words, tmp_path, capsys, monkeypatch):
+    if argv[0] != "campaign":
+        argv = [*SMALL_RUN, "--out", str(tmp_path / "o"), *argv]
+    _refused_before_planning(argv, capsys, monkeypatch, "not allowed with", *words)
+
+
+def test_a_repeated_fly_flag_is_no_conflict():
+    from validation.cli_campaign import campaign_parser
+
+    assert campaign_parser().parse_args(["--scene", "p", "--no-fly", "--no-fly"]).fly is False
+    assert campaign_parser().parse_args(["--scene", "p"]).fly is True
+
+
+def test_a_junit_file_that_cannot_be_written_is_refused_before_planning(
+    tmp_path, capsys, monkeypatch
+):
+    # /proc lets root pass os.access, but no file can be made in it
+    argv = [*SMALL_RUN, "--out", str(tmp_path / "o"), "--junit", "/proc/junit.xml"]
+    _refused_before_planning(argv, capsys, monkeypatch, "--junit /proc/junit.xml", "give another")
+    assert not list(Path("/proc").glob(".junit.xml.*"))
+
+
+def test_a_rerun_leaves_no_output_of_an_earlier_run(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    earlier = {"format": 1, "scene": {"name": "other"}, "seed": 1}
+    (out / "report.json").write_text(json.dumps(earlier))
+    for name in ("paper.rrd", "other.rrd", "dossier.html", "mission.plan", "flight.kml"):
+        (out / name).write_text("of the earlier run")
+    (out / "notes.txt").write_text("the user's own")
+    assert main([*SMALL_RUN, "--seed", "2", "--no-recording", "--quiet", "--out", str(out)]) in (
+        0,
+        1,
+    )
+    assert sorted(p.name for p in out.iterdir()) == ["flight.npz", "notes.txt", "report.json"]
+    assert json.loads((out / "report.json").read_text())["seed"] == 2

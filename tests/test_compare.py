@@ -203,3 +203,14 @@ def test_partings_find_where_the_tracks_leave_each_other():
     assert p["t"] == pytest.approx(5.0) and p["back"] == pytest.approx(12.0)
     assert p["most"] == pytest.approx(8.0, abs=0.05)
     assert partings(_fd(t, a), _fd(t, b), apart=9.0) == []
+
+
+@pytest.mark.parametrize("checks", ["x", [1], [{"passed": True}], None])
+def test_a_report_whose_checks_are_not_checks_is_one_line(runs, tmp_path, capsys, checks):
+    doc = report(runs["s1"])
+    doc["checks"] = checks
+    a = tmp_path / "a.json"
+    a.write_text(json.dumps(doc))
+    code, out, err = compare([a, runs["s2"], "--no-recording"], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
+    assert '"checks" is' in err and "not a list of checks" in err

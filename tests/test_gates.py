@@ -228,3 +228,74 @@ def test_navigation_figures_can_be_gated_and_fail_without_navigation(tmp_path):
         "flight": {"navigation": None},
     }
     assert [x.passed for x in gates.evaluate_gates(ideal, g)] == [False]
+
+
+@pytest.mark.parametrize(
+    ("content", "fragment"),
+    [
+        ("limits = 5\n", "limits is 5, not a table"),
+        ("[[limits]]\nmax_tilt_deg = 30.0\n", "limits is an array of tables, not a table"),
+        ('gates = "x"\n', "gates is 'x', not a table"),
+        ("baseline = [1, 2]\n", "baseline is an array of tables, not a table"),
+    ],
+)
+def test_a_gates_table_of_another_shape_is_one_line(tmp_path, content, fragment):
+    g = tmp_path / "g.toml"
+    g.write_text(content)
+    with pytest.raises(InputError, match=fragment):
+        gates.load_gates(g)
+
+
+def _paper_baseline(tmp_path, change) -> str:
+    """The committed paper baseline, changed by ``change`` (a function of the report)."""
+    from pathlib import Path
+
+    doc = json.loads((Path(__file__).parent / "baselines" / "paper.json").read_text())
+    change(doc)
+    p = tmp_path / "base.json"
+    p.write_text(json.dumps(doc))
+    return str(p)
+
+
+STRICT = '[baseline]\n"plan.cost" = { rel = 0.0 }\n"flight.max_cross_track_m" = { abs = 0.0 }\n'
+
+
+@pytest.mark.parametrize(
+    ("change", "strict", "fragment"),
+    [
+        (lambda d: d.update(flight=None), True, '"flight.max_cross_track_m" (flight is null'),
+        (lambda d: d.update(plan=[]), False, '"plan.cost" (plan is [], not a section)'),
+        (lambda d: d.pop("plan"), False, '"plan.cost" (the baseline lacks it)'),
+        (lambda d: d["plan"].update(cost="abc"), False, '"plan.cost" (it holds "abc")'),
+        (lambda d: d["plan"].update(cost=math.nan), True, '"plan.cost" (it holds NaN)'),
+        (
+            lambda d: d["flight"].pop("max_cross_track_m"),
+            True,
+            'max_cross_track_m" (the baseline lacks',
+        ),
+        (
+            lambda d: d["flight"].update(max_tilt_deg=True),
+            False,
+            '"flight.max_tilt_deg" (it holds true)',
+        ),
+    ],
+)
+def test_a_baseline_without_a_number_for_a_compared_metric_exits_2(
+    tmp_path, capsys, change, strict, fragment
+):
+    base = _paper_baseline(tmp_path, change)
+    argv = ["--scene", "paper", "--out", str(tmp_path / "o"), "--baseline", base]
+    if strict:
+        (tmp_path / "g.toml").write_text(STRICT)
+        argv += ["--gates", str(tmp_path / "g.toml")]
+    _exit_2(argv, capsys, fragment, "the baseline has no number for")
+    assert not (tmp_path / "o" / "report.json").exists()
+
+
+def test_a_baseline_that_did_not_measure_a_default_metric_still_compares_the_rest():
+    base = json.loads(json.dumps({"scene": {"name": "s"}, "plan": {"cost": 1.0, "length_m": 2.0},
+                                  "flight": None}))  # fmt: skip
+    gates.check_baseline("b.json", base)  # a plan not flown: its flight metrics are not compared
+    base["flight"] = {"min_obstacle_clearance_m": None}  # no obstacles: no figure
+    with pytest.raises(InputError, match="min_terrain_clearance_m"):
+        gates.check_baseline("b.json", base)

@@ -111,6 +111,14 @@ def load_side(text: str) -> Side:
     doc = read_json(
         p, "report", "validate (its report.json)", ("format", "scene", "checks"), REPORT_FORMAT
     )
+    checks = doc["checks"]
+    if not isinstance(checks, list) or not all(
+        isinstance(c, dict) and isinstance(c.get("id"), str) for c in checks
+    ):
+        raise InputError(
+            f'{p}: not a report ("checks" is {json.dumps(checks)[:40]}, not a list of checks '
+            'with an "id" each); give a report.json written by validate'
+        )
     fd = read_flight_data(p.parent / FLIGHT_FILE)
     if fd is not None and str(fd.get("run")) != run_id(doc):  # another run's flight.npz
         fd = None
