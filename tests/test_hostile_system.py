@@ -523,3 +523,90 @@ def test_hostile(case: Case, tmp_path, capsys, monkeypatch):
 def test_the_table_covers_every_class_with_a_case_of_its_own():
     by_class = {k: [c.id for c in CASES if c.klass == k] for k in (2, 3, 4, 5, 6)}
     assert all(len(ids) >= 3 for ids in by_class.values()), by_class
+
+
+# ------------------------------------------------------------------ all or nothing under a signal
+RACE = ["--scene", "paper", "--pop", "10", "--iterations", "5", "--nodes", "8", "--replan", "0"]
+
+
+def digests(folder: Path) -> dict[str, bytes]:
+    import hashlib
+
+    if not folder.is_dir():
+        return {}
+    return {
+        p.name: hashlib.sha256(p.read_bytes()).digest() for p in folder.iterdir() if p.is_file()
+    }
+
+
+@pytest.mark.parametrize(
+    ("sig", "earlier"), [(signal.SIGTERM, True), (signal.SIGINT, True), (signal.SIGHUP, False)]
+)
+def test_a_signal_as_the_outputs_are_moved_leaves_one_complete_run(tmp_path, sig, earlier):
+    """The signal is sent as soon as the staged report.json appears, when the outputs are about
+    to be moved into place: the folder then holds the earlier run whole (or nothing, if there was
+    none) or this run whole, never a mixture, and the run says which."""
+    out = tmp_path / "o"
+    if earlier:
+        assert cli.main([*RACE, "--seed", "1", "--quiet", "--out", str(out)]) in (0, 1)
+    before = digests(out)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cmd = [
+        sys.executable,
+        "-m",
+        "validation.cli",
+        *RACE,
+        "--seed",
+        "2",
+        "--quiet",
+        "--out",
+        str(out),
+    ]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    staged = out / f".validate-{proc.pid}" / "report.json"
+    while proc.poll() is None:
+        if staged.exists():
+            proc.send_signal(sig)
+            break
+        time.sleep(0.001)
+    err = proc.communicate(timeout=300)[1].decode()
+    after = digests(out)
+    assert "Traceback" not in err and "Exception ignored" not in err, err
+    assert not list(out.glob(".validate-*")), "the staging folder was left"
+    seed = json.loads((out / "report.json").read_text())["seed"] if "report.json" in after else None
+    if seed == 2:  # this run, whole: nothing of the earlier one is left beside it
+        assert sorted(after) == ["flight.npz", "paper.rrd", "report.json"]
+        assert not any(before.get(n) == d for n, d in after.items()), "an earlier run's file"
+        assert proc.returncode in (0, 1, 128 + sig, -sig), (proc.returncode, err)
+        assert proc.returncode != 128 + sig or "after its outputs were written" in err, err
+    else:  # the earlier run, whole, or nothing
+        assert after == before, "the earlier run's files were changed"
+        assert proc.returncode == 128 + sig and "nothing was written" in err, (proc.returncode, err)
+
+
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnraisableExceptionWarning")
+def test_a_signal_whose_exception_a_finaliser_swallowed_is_still_raised():
+    from validation.process import Interrupted, raise_if_signalled, signals_raise
+
+    class Finaliser:
+        def __del__(self):  # as a recording stream's, closed while the signal comes
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    with signals_raise():
+        f = Finaliser()
+        del f  # the Interrupted raised in __del__ is only printed by Python
+        with pytest.raises(Interrupted) as got:
+            raise_if_signalled()
+    assert got.value.signum == signal.SIGTERM
+    raise_if_signalled()  # outside the command nothing is pending
+
+
+def test_a_signal_in_the_deferred_section_comes_after_all_of_it():
+    from validation.process import Interrupted, deferred_signals, signals_raise
+
+    done = []
+    with signals_raise(), pytest.raises(Interrupted) as got:
+        with deferred_signals():
+            os.kill(os.getpid(), signal.SIGHUP)
+            done.append("after the signal")
+    assert done == ["after the signal"] and got.value.signum == signal.SIGHUP
