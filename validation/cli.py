@@ -8,7 +8,10 @@
 Writes ``DIR/report.json``, ``DIR/flight.npz`` and ``DIR/<scene>.rrd`` (default DIR: ``runs/<scene>-<algorithm>-<seed>``),
 and on a georeferenced scene the exports of ``validation.exports`` (mission.plan, KML, GeoJSON).
 Everything is written in a hidden staging folder inside DIR and moved into place only when the
-run is complete: a failed or interrupted run leaves nothing that looks finished.
+run is complete: a failed or interrupted run leaves nothing that looks finished. The moves are
+made with signals held back (an interrupted run leaves DIR's earlier run whole, or this one),
+report.json last; what an earlier run wrote there and this one does not (its recording, its
+exports, its dossier) is removed.
 
 ``validate campaign …`` runs many seeded runs per algorithm (validation.cli_campaign); ``validate
 compare A B`` sets two runs side by side (validation.compare); ``validate dossier REPORT`` (validation.dossier).
