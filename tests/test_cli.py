@@ -329,7 +329,8 @@ def _refused_before_planning(argv, capsys, monkeypatch, *fragments):
 )
 def test_an_empty_value_is_refused_not_ignored(option, tmp_path, capsys, monkeypatch):
     argv = [*SMALL_RUN, "--out", str(tmp_path / "o"), option, ""]
-    _refused_before_planning(argv, capsys, monkeypatch, f"argument {option}", "empty value")
+    words = ("--sensors", "''", "unknown") if option == "--sensors" else ("empty value",)
+    _refused_before_planning(argv, capsys, monkeypatch, option, *words)
 
 
 def test_empty_values_are_refused_by_the_other_commands_too(tmp_path, capsys):

@@ -26,10 +26,11 @@ class Parser(argparse.ArgumentParser):
         ns, extra = super().parse_known_args(args, namespace)
         for action in self._actions:
             value = getattr(ns, action.dest, None)
-            if "" in (value if isinstance(value, list) else [value]):
+            own = getattr(action, "refuses_empty", False)  # its own check names the choices
+            if not own and "" in (value if isinstance(value, list) else [value]):
                 flag = "/".join(action.option_strings) or action.metavar or action.dest
                 give = action.metavar or "a value"
-                self.error(f'argument {flag}: an empty value (""); give {give}')
+                self.error(f"argument {flag}: an empty value (''); give {give}")
         return ns, extra
 
 
@@ -123,7 +124,7 @@ def _parser() -> argparse.ArgumentParser:
         "--sensors",
         metavar="PROFILE",
         help="sensors flown instead of the scene's: ideal (the true state), standard, rtk, degraded",
-    )
+    ).refuses_empty = True  # pipeline.scene_sensors: an unknown profile, with the known ones
     p.add_argument(
         "--gates",
         metavar="FILE",

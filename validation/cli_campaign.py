@@ -58,7 +58,9 @@ def campaign_parser() -> argparse.ArgumentParser:
         help="root seed: runs use SeedSequence(seed).spawn(runs) (default 2024)",
     )
     p.add_argument("--wind", action="append", metavar="SPEC", help="as for validate (repeatable)")
-    p.add_argument("--sensors", metavar="PROFILE", help="as for validate, for every flight")
+    p.add_argument(
+        "--sensors", metavar="PROFILE", help="as for validate, for every flight"
+    ).refuses_empty = True  # refused with the known profiles (pipeline.scene_sensors)
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
