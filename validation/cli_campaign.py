@@ -26,7 +26,7 @@ from psoba.optim import ALGORITHMS
 
 from .campaign.outputs import PLOTS
 from .cli import EXIT_FAIL, EXIT_OK
-from .cli_args import Parser, UsageError, add_replan, parse_wind, seed_arg, whole_arg
+from .cli_args import Either, Parser, UsageError, add_replan, parse_wind, seed_arg, whole_arg
 from .cli_text import check_table, describe_wind
 from .files import check_name, check_output_folder, stage_name, staging
 from .process import Interrupted, deferred_signals, interrupt_status, interrupt_words
@@ -58,7 +58,9 @@ def campaign_parser() -> argparse.ArgumentParser:
         help="root seed: runs use SeedSequence(seed).spawn(runs) (default 2024)",
     )
     p.add_argument("--wind", action="append", metavar="SPEC", help="as for validate (repeatable)")
-    p.add_argument("--sensors", metavar="PROFILE", help="as for validate, for every flight")
+    p.add_argument(
+        "--sensors", metavar="PROFILE", help="as for validate, for every flight"
+    ).refuses_empty = True  # refused with the known profiles (pipeline.scene_sensors)
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers",
@@ -76,7 +78,7 @@ def campaign_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--fly",
-        action=argparse.BooleanOptionalAction,
+        action=Either,
         default=True,
         help="fly every plan (default) or plan only",
     )
