@@ -49,15 +49,19 @@ def bare_model(load, steps: int):
     q.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
     q.set_turbulence(0, 0.0)
     q.set_motors((u, u, u, u))
-    run = q.fdm.run
+    return q, _timer(q.fdm.run, steps)
 
-    def bare_step() -> float:
+
+def _timer(run, steps: int):
+    """A callable giving the CPU time of one ``run()``, over ``steps`` of them."""
+
+    def step() -> float:
         t = time.process_time()
         for _ in range(steps):
             run()
         return (time.process_time() - t) / steps
 
-    return q, bare_step
+    return step
 
 
 def inner_loops_model(load, steps: int, gyro_sigma: float | None = None):
@@ -77,15 +81,7 @@ def inner_loops_model(load, steps: int, gyro_sigma: float | None = None):
     c.reset()
     q.fcs.start(c, q.state(), False, q.pack_ratio)
     q.fcs.setpoints(c, 0.0)
-    run = q.fdm.run
-
-    def step() -> float:
-        t = time.process_time()
-        for _ in range(steps):
-            run()
-        return (time.process_time() - t) / steps
-
-    return step
+    return _timer(q.fdm.run, steps)
 
 
 def main() -> None:

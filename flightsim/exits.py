@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from psoba.geometry import first_box_hit, first_prism_hit
+from psoba.scene_ranges import MAX_STANDING_SLOPE_DEG
 
 from .footprint import Footprint, HighestTerrain
 
@@ -39,7 +40,7 @@ if TYPE_CHECKING:
 TAKEN_OFF_M = 0.5
 TOUCHDOWN_MAX_MPS = 2.0
 TOUCHDOWN_MAX_SIDE_MPS = 2.0
-TOUCHDOWN_MAX_LEAN_RAD = math.radians(30.0)
+TOUCHDOWN_MAX_LEAN_RAD = math.radians(MAX_STANDING_SLOPE_DEG)  # the scene's standing limit too
 # The loss-of-control rules run at this rate (ArduCopter runs them at its main loop's 400 Hz).
 CHECK_HZ = 50.0
 # ArduCopter's crash_check (ArduCopter/crash_check.cpp, lines 4–8).

@@ -25,6 +25,7 @@ import numpy as np
 from psoba.errors import InputError, require_numbers
 from psoba.geometry import box_table, first_box_hit, first_prism_hit, prism_table
 from psoba.scene import Scene, Wind
+from psoba.scene_ranges import ON_GROUND_M
 
 from .exits import (
     CHECK_HZ,
@@ -55,7 +56,7 @@ from .vehicle import State
 
 __all__ = ["ExitStatus", "FlightConfig", "FlightLog", "fly", "fly_scene"]
 
-START_ON_GROUND_M = 0.3  # a reference starting less than this above the terrain starts on the legs
+START_ON_GROUND_M = ON_GROUND_M  # a reference starting lower above the terrain starts on the legs
 START_BELOW_TOLERANCE_M = 1e-6  # a start this little below the terrain is rounding, not an error
 LIFT_OFF_M = 0.05  # a vehicle started on its gear has lifted off once its CG is this much higher
 START_BLEND_S = 5.0  # with sensors: the reference is moved from the estimate's start over this
