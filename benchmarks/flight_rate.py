@@ -4,9 +4,13 @@ For each vehicle of ``flightsim.vehicles``, flown at its spec's rate (``VehicleS
 ``--rate``: another) and at twice it, under its own cascade (built for the rate flown):
 - the cascade's step responses in JSBSim (``flightsim.tuning.jsbsim_steps``: a 5 m climb and
   a 10 m sideways step from a hover): overshoot (%) and settling time (s);
-- the ``real_dem`` plan (PSOBA, seed 1) flown in calm air on the true state: the cross-track
-  RMS and largest (m), the largest tilt (°), the least clearance over the terrain (m), the
-  energy drawn (Wh), the exit;
+- the ``real_dem`` plan (PSOBA, seed 1) flown twice: in calm air on the true state, and
+  ("windy") in a 6.3 m/s wind with moderate turbulence (severity 3, 8 m/s at 20 ft) on the
+  ``standard`` sensors and the navigation filter (seed 1: the turbulence is the same at both
+  rates, the sensors' noise is drawn per step): the cross-track RMS and largest (m), the largest
+  tilt (°), the least clearance over the terrain (m), the energy drawn (Wh), the exit, the ESC
+  commands' mean change between logged samples, and on sensors the navigation's position
+  error RMS (m);
 and prints each figure at both rates, their difference and the tolerance it is held to.
 
     python benchmarks/flight_rate.py [--vehicle m300class] [--rate 250]
@@ -30,6 +34,7 @@ TOLERANCE = {
     "clearance_min_m": 0.05,
     "energy_wh": 0.01,  # as a fraction of the energy
     "esc_change": 0.005,  # the ESC commands' mean change from one logged sample to the next
+    "nav_rms_m": 0.05,  # the navigation's position error (sensors: other noise at each rate)
 }
 
 
@@ -45,16 +50,23 @@ def figures(name: str, rate_hz: float, scene, ref) -> dict[str, float | str]:
     for step, fig in jsbsim_steps(load.plant, load.spec.gains, rate_hz, name).items():
         out[f"{step}: overshoot_pct"] = fig["overshoot_pct"]
         out[f"{step}: settling_s"] = fig["settling_s"]
-    log = fly_scene(scene, ref, Wind(), seed=1, load=load, rate_hz=rate_hz)
-    xt = cross_track(log.reference, log.pos)
-    out["real_dem: xt_rms_m"] = math.sqrt(float(np.mean(xt**2)))
-    out["real_dem: xt_max_m"] = float(xt.max())
-    tilt = np.degrees(np.arccos(np.clip(np.cos(log.att[:, 0]) * np.cos(log.att[:, 1]), -1, 1)))
-    out["real_dem: tilt_max_deg"] = float(tilt.max())
-    out["real_dem: clearance_min_m"] = float((log.pos[:, 2] - log.terrain_m).min())
-    out["real_dem: energy_wh"] = log.energy_used_wh
-    out["real_dem: exit"] = log.status.value
-    out["real_dem: esc_change"] = float(np.abs(np.diff(log.esc, axis=0)).mean())
+    windy = Wind(steady_mps=(6.0, 2.0, 0.0), turbulence=3, turbulence_wind_mps=8.0)
+    for label, wind, sensors in (("real_dem", Wind(), "ideal"), ("windy", windy, "standard")):
+        log = fly_scene(
+            scene, ref, wind, seed=1, load=load, rate_hz=rate_hz, sensors=sensors, sensor_seed=1
+        )
+        xt = cross_track(log.reference, log.pos)
+        out[f"{label}: xt_rms_m"] = math.sqrt(float(np.mean(xt**2)))
+        out[f"{label}: xt_max_m"] = float(xt.max())
+        c = np.clip(np.cos(log.att[:, 0]) * np.cos(log.att[:, 1]), -1, 1)
+        out[f"{label}: tilt_max_deg"] = float(np.degrees(np.arccos(c)).max())
+        out[f"{label}: clearance_min_m"] = float((log.pos[:, 2] - log.terrain_m).min())
+        out[f"{label}: energy_wh"] = log.energy_used_wh
+        out[f"{label}: exit"] = log.status.value
+        out[f"{label}: esc_change"] = float(np.abs(np.diff(log.esc, axis=0)).mean())
+        if sensors != "ideal":
+            err = np.linalg.norm(log.est_pos - log.pos, axis=1)
+            out[f"{label}: nav_rms_m"] = math.sqrt(float(np.mean(err**2)))
     return out
 
 

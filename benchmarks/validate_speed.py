@@ -22,7 +22,8 @@ time of every stage, each exclusive of the others and of the modules first impor
 then, in the same process after the command, the bare JSBSim time of the same simulated
 duration: ``FGFDMExec.run()`` of the model the flight flew (``flightsim.parts.make_vehicle`` of
 the scene with the same load and physics rate), hovering at fixed motor commands, for as many steps as the flight took; and the
-ratio flight / bare (target ≤ 1.8×). Also the recording's size (target < 50 MB for a 55-minute
+ratio flight / bare (target ≤ 1.8×); for a vehicle flown at another rate than 500 Hz, also the
+same model at 500 Hz for the same flown time (the F450's rate), beside it. Also the recording's size (target < 50 MB for a 55-minute
 flight: ``benchmarks/recording_size.py``).
 
     python benchmarks/validate_speed.py [--scene real_dem]
@@ -134,6 +135,17 @@ def _child(scene: str, out: str) -> None:
     for _ in range(seen["steps"]):
         run()
     bare_s = time.perf_counter() - t
+    fine_s, fine_steps = None, round(seen["steps"] * 500.0 / craft.rate_hz)
+    if craft.rate_hz != 500.0:  # the same model and flown time at the F450's 500 Hz, beside it
+        fine = make_vehicle(seen["scene"], 500.0, load=craft.load)
+        fine.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
+        fine.set_turbulence(0, 0.0)
+        fine.set_motors((u, u, u, u))
+        run = fine.fdm.run
+        t = time.perf_counter()
+        for _ in range(fine_steps):
+            run()
+        fine_s = time.perf_counter() - t
     print(
         json.dumps(
             {
@@ -146,6 +158,8 @@ def _child(scene: str, out: str) -> None:
                 "rate_hz": craft.rate_hz,
                 "vehicle": craft.spec.name,
                 "bare_s": bare_s,
+                "bare_500_s": fine_s,
+                "steps_500": fine_steps,
             }
         )
     )
@@ -191,6 +205,11 @@ def main() -> None:
         f"  bare JSBSim, {r['steps']} steps of the same model: {r['bare_s']:.2f} s; "
         f"flight / bare = {st['flight'] / r['bare_s']:.2f}× (target ≤ 1.8×)"
     )
+    if r["bare_500_s"] is not None:
+        print(
+            f"  the same model at 500 Hz for the same flown time ({r['steps_500']} steps): "
+            f"{r['bare_500_s']:.2f} s; flight / that = {st['flight'] / r['bare_500_s']:.2f}×"
+        )
     non_flight = wall - st["flight"] - st["planning"]
     print(f"  all but planning and flight: {non_flight:.2f} s")
     print(f"  recording {size:.1f} MB for {r['flown_s']:.0f} s flown")

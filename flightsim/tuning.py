@@ -86,13 +86,13 @@ def _hover(q: Quadcopter, u0: float, altitude_m: float = ALTITUDE_M) -> None:
 
 
 def identify(
-    rate_hz: float = 500.0, vehicle: str = DEFAULT_VEHICLE, altitude_m: float = ALTITUDE_M
+    rate_hz: float | None = None, vehicle: str = DEFAULT_VEHICLE, altitude_m: float = ALTITUDE_M
 ) -> Plant:
-    """Run the identification experiments in JSBSim on ``vehicle`` at ``altitude_m`` (the
-    standard atmosphere there) and fit the plant."""
+    """Run the identification experiments in JSBSim on ``vehicle`` at ``rate_hz`` (None: the
+    vehicle's own) and ``altitude_m`` (the standard atmosphere there) and fit the plant."""
     from scipy.optimize import curve_fit
 
-    q = _quad(rate_hz, vehicle=vehicle)
+    q = _quad(rate_hz or vehicle_spec(vehicle).rate_hz, vehicle=vehicle)
     dt = q.dt
     mass = q.fdm["inertia/mass-slugs"] * 14.59390294
 
@@ -193,9 +193,10 @@ def design(plant: Plant, bw: Bandwidths | None = None, dt: float = 0.002) -> Gai
     )
 
 
-def margins(plant: Plant, gains: Gains) -> dict[str, dm.Margins]:
-    """Margins at the plant input, every loop closed: per channel, and the ESC disk margin."""
-    return dm.plant_input_margins(plant, gains)
+def margins(plant: Plant, gains: Gains, dt: float = 0.002) -> dict[str, dm.Margins]:
+    """Margins at the plant input, every loop closed (the cascade at the step ``dt``): per
+    channel, and the ESC disk margin."""
+    return dm.plant_input_margins(plant, gains, dt)
 
 
 # where each loop of the cascade is broken for "its own" margins: (label, signal)
@@ -208,17 +209,17 @@ OWN_BREAKS = (
 )
 
 
-def cascade_margins(plant: Plant, gains: Gains) -> dict[str, dm.Margins]:
+def cascade_margins(plant: Plant, gains: Gains, dt: float = 0.002) -> dict[str, dm.Margins]:
     """Loop-at-a-time margins, each loop broken at its own setpoint (every other loop closed),
     and at the plant input with only the inner loops closed, labelled where they are taken."""
     out = {}
     for k in range(1, len(dm.LOOPS) + 1):
         closed = dm.LOOPS[:k]
-        m = dm.plant_input_margins(plant, gains, closed=closed)
+        m = dm.plant_input_margins(plant, gains, dt, closed=closed)
         label = "every loop" if k == len(dm.LOOPS) else ", ".join(closed)
         out[f"plant input (roll), closed: {label}"] = m["roll"]
     for label, signal in OWN_BREAKS:
-        out[label] = dm.margins_at(plant, gains, signal)
+        out[label] = dm.margins_at(plant, gains, signal, dt)
     return out
 
 
@@ -312,12 +313,13 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(
         prog="python -m flightsim.tuning", description=__doc__.splitlines()[0]
     )
-    ap.add_argument("--rate", type=float, default=500.0, help="simulation rate, Hz")
+    ap.add_argument("--rate", type=float, help="simulation rate, Hz (default: the vehicle's own)")
     ap.add_argument("--no-jsbsim-steps", action="store_true", help="skip the JSBSim steps")
     ap.add_argument(
         "--vehicle", default=DEFAULT_VEHICLE, choices=list(VEHICLES), help="the vehicle"
     )
     args = ap.parse_args(argv)
+    args.rate = args.rate or VEHICLES[args.vehicle].rate_hz
     plant = identify(args.rate, args.vehicle)
     bw = BANDWIDTHS.get(args.vehicle, Bandwidths())
     print("identified plant:", ", ".join(f"{k} {v:g}" for k, v in asdict(plant).items()))
@@ -325,7 +327,8 @@ def main(argv=None) -> None:
         f"  hover throttle {plant.hover_throttle:.3f}, "
         f"thrust/weight at full throttle {plant.max_thrust_n / (plant.mass_kg * G):.2f}"
     )
-    gains = design(plant, bw)
+    dt = 1.0 / args.rate  # the cascade is designed and judged at the step it is flown at
+    gains = design(plant, bw, dt)
     print("designed gains:", ", ".join(f"{k} {v:g}" for k, v in asdict(gains).items()))
     t = dm.TARGETS
     head = (
@@ -339,7 +342,7 @@ def main(argv=None) -> None:
     )
     print(head)
     ok = True
-    for name, m in margins(plant, gains).items():
+    for name, m in margins(plant, gains, dt).items():
         if name in dm.CHANNELS:
             ok &= m.meets()
             print(_row(name, m) + ("" if m.meets() else "  BELOW TARGET"))
@@ -349,16 +352,16 @@ def main(argv=None) -> None:
     print("targets met" if ok else "TARGETS NOT MET")
     print("each loop at a time, broken where labelled (gain margin: the smaller way):")
     print(head)
-    for name, m in cascade_margins(plant, gains).items():
+    for name, m in cascade_margins(plant, gains, dt).items():
         print(_row(name, m))
     print("closed-loop steps (overshoot, 2 % settling):")
-    for name, fig in dm.model_steps(plant, gains).items():
+    for name, fig in dm.model_steps(plant, gains, dt).items():
         print(f"  model  {name:28s} {fig['overshoot_pct']:5.1f} %  {fig['settling_s']:5.2f} s")
     if args.no_jsbsim_steps:
         return
     for name, fig in jsbsim_steps(plant, gains, args.rate, args.vehicle).items():
         print(f"  JSBSim {name:28s} {fig['overshoot_pct']:5.1f} %  {fig['settling_s']:5.2f} s")
-    dm_s = min(m.delay_margin_s for k, m in margins(plant, gains).items() if k in dm.CHANNELS)
+    dm_s = min(m.delay_margin_s for k, m in margins(plant, gains, dt).items() if k in dm.CHANNELS)
     n = math.floor(dm_s * args.rate + 1e-9)
     print(f"JSBSim, a 2 m step with extra ESC delay (the delay margin: {dm_s * 1000:.1f} ms):")
     for steps in (n - 1, n, n + 1, math.floor(1.25 * n)):

@@ -56,7 +56,7 @@ from .turbulence import Dryden, wind_factor
 from .vehicles import DEFAULT_VEHICLE, Loadout, VehicleSpec, vehicle_spec
 
 MOTORS = ("FR", "AL", "FL", "AR")
-WEATHER_EVERY = 10  # steps between updates of the mean wind's profile and the turbulence
+WEATHER_HZ = 50.0  # updates of the mean wind's profile and the turbulence a second
 MAX_RATE_HZ = 5000.0  # above this a finer step only costs time
 
 
@@ -115,7 +115,6 @@ class Quadcopter:
             is and the pack held at 25 °C.
     """
 
-    weather_every = WEATHER_EVERY
     gear_m = 0.16  # the F450's; an instance has its vehicle's (``flightsim.vehicles``)
     footprint = f450_footprint()
 
@@ -151,6 +150,7 @@ class Quadcopter:
         self.log = _logger(verbose)
         self.plane = plane
         self.dt = 1.0 / self.rate_hz
+        self.weather_every = max(1, round(self.rate_hz / WEATHER_HZ))  # steps per update
         pack, soc = self.spec.pack, self.load.battery_soc
         self.battery = Battery(pack, self.dt, soc, air_temperature_c) if battery else None
         self._ratio = 1.0
@@ -281,14 +281,14 @@ class Quadcopter:
         (below 1000 ft the model's intensity is set by the wind at 20 ft alone)."""
         self.fdm["atmosphere/turb-type"] = 0
         self._w20 = float(wind_20ft_mps)
-        self._dryden = Dryden(self._seed, WEATHER_EVERY * self.dt) if severity > 0 else None
+        self._dryden = Dryden(self._seed, self.weather_every * self.dt) if severity > 0 else None
         if self._dryden is None:
             for g in self._set_gust:
                 g(0.0)
 
     def update_weather(self, height_agl_m: float, s: State) -> None:
         """The mean wind at the vehicle's height above ground and the next turbulence sample
-        (call every ``WEATHER_EVERY`` steps)."""
+        (call every ``weather_every`` steps, ``WEATHER_HZ``)."""
         k = wind_factor(height_agl_m)
         e, n, u = self._wind_ref
         e, n = e * k, n * k

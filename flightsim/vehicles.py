@@ -227,18 +227,18 @@ _register(
         # python -m flightsim.tuning --vehicle m300class: "identified plant", "designed gains"
         plant=Plant(
             mass_kg=6.3,
-            thrust_a_n=60.5327,
-            thrust_b_n=1.5769,
-            motor_tau_s=0.0101,
-            delay_s=0.00378,
-            k_roll=304.94,
-            k_pitch=304.94,
-            k_yaw=17.44,
-            k_yaw_0=708.33,
-            yaw_delay_s=0.00279,
+            thrust_a_n=60.5494,
+            thrust_b_n=1.5688,
+            motor_tau_s=0.0081,
+            delay_s=0.0088,
+            k_roll=305.34,
+            k_pitch=305.34,
+            k_yaw=17.42,
+            k_yaw_0=875.51,
+            yaw_delay_s=0.00628,
         ),
         gains=Gains(
-            rate_p=0.1199, rate_i=0.4195, rate_d=0.00085, rate_yaw_p=0.1252, rate_yaw_i=0.0626
+            rate_p=0.1177, rate_i=0.412, rate_d=0.00067, rate_yaw_p=0.1262, rate_yaw_i=0.0631
         ),
         limits=Limits(
             tilt_max_rad=math.radians(30.0),
@@ -249,10 +249,10 @@ _register(
             descent_max_mps=5.0,
         ),
         sources="DJI Matrice 300 RTK spec and Payload-SDK pages; drag, motor and inertia estimated",
-        # benchmarks/flight_rate.py --rate 250: 250 Hz tracks and steps as 500 Hz does, but
-        # its rate loop chatters (the ESC command's mean change a step 0.020 against 0.0044) and
-        # draws 6 % more energy on real_dem: a 250 Hz step needs gains designed for it
-        rate_hz=500.0,
+        # benchmarks/flight_rate.py: 200 Hz against 400 Hz within every tolerance. The 100 Hz
+        # loops need a whole number of steps: at 250 Hz the position loop ran at 125 Hz on the
+        # 100 Hz reference, and its 25 Hz beat shook the motors (6 % more energy)
+        rate_hz=200.0,
     )
 )
 DEFAULT_VEHICLE = "f450"

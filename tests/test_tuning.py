@@ -178,13 +178,14 @@ def test_m300class_identification_and_design_reproduce_its_committed_plant_and_g
     again = (
         "; run 'python -m flightsim.tuning --vehicle m300class' and copy into flightsim/vehicles.py"
     )
-    plant = identify(vehicle="m300class")
+    plant = identify(vehicle="m300class")  # at its own rate, and designed at its step
+    dt = 1.0 / spec.rate_hz
     for k, v in asdict(spec.plant).items():
         assert getattr(plant, k) == pytest.approx(v, rel=0.02), k + again
-    gains = design(plant, BANDWIDTHS.get("m300class", Bandwidths()))
+    gains = design(plant, BANDWIDTHS.get("m300class", Bandwidths()), dt)
     for k, v in asdict(spec.gains).items():
         assert getattr(gains, k) == pytest.approx(v, rel=0.03, abs=1e-5), k + again
-    assert dm.closed_loop_stable(spec.plant, spec.gains)
-    for ch, m in margins(spec.plant, spec.gains).items():
+    assert dm.closed_loop_stable(spec.plant, spec.gains, dt)
+    for ch, m in margins(spec.plant, spec.gains, dt).items():
         if ch in dm.CHANNELS:
             assert m.meets(), (ch, m)
