@@ -80,7 +80,12 @@ class TangentPlane:
         return lat, lon
 
     def to_local(self, lat_deg: float, lon_deg: float) -> tuple[float, float]:
-        x = self.x0 + math.radians(lon_deg - self.lon0) * self.m_per_rad_lon
+        d = lon_deg - self.lon0  # the shorter way round: the reference may be across ±180°
+        if d > 180.0:
+            d -= 360.0
+        elif d < -180.0:
+            d += 360.0
+        x = self.x0 + math.radians(d) * self.m_per_rad_lon
         y = self.y0 + math.radians(lat_deg - self.lat0) * self.m_per_rad_lat
         return x, y
 

@@ -315,7 +315,7 @@ def _command(argv: list[str]) -> int:
 
                 staged.append(write_recording(stage / f"{scene.name}.rrd", outcome))
             from .dossier import run_files
-            from .exports import write_exports
+            from .exports import export_note, write_exports
 
             exported = write_exports(stage, outcome)  # a georeferenced scene's mission and maps
             staged += exported
@@ -367,6 +367,8 @@ def _command(argv: list[str]) -> int:
             )
             if exported:
                 print(f"exported   {', '.join(f.name for f in exported)} in {out}")
+                if note := export_note(outcome):
+                    print(f"           {note}")
             if args.dossier:
                 print(f"dossier    {out / 'dossier.html'}")
         raise_if_signalled()

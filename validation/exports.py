@@ -29,9 +29,17 @@ from pathlib import Path
 
 import numpy as np
 
-from psoba.dem import local_to_lonlat
+from psoba.dem import local_to_lonlat, lonlat_to_local
 from psoba.gis import georeferenced
 
+from .exports_geometry import (
+    FenceZone,
+    crosses_antimeridian,
+    fence_note,
+    geofence,
+    split_line,
+    split_rings,
+)
 from .pipeline import Outcome
 
 EXPORTS = ("mission.plan", "plan.kml", "flight.kml", "plan.geojson", "flight.geojson")
@@ -94,14 +102,14 @@ def _circle(cx, cy, r, n=CIRCLE_VERTICES) -> np.ndarray:
     return np.column_stack([cx + R * np.cos(a), cy + R * np.sin(a)])
 
 
-def _zones(sc):
-    """(name, rings (local, anticlockwise outer), floor, top, circle or None) of each no-fly zone."""
-    out = []
-    for z in sc.no_fly:
-        base = z.base_m
-        out.append((z.name, [_circle(*z.center_m, z.radius_m)], base, z.top_m, z))
+def _zones(sc) -> list[FenceZone]:
+    """Each no-fly zone: its rings (local, anticlockwise outer), floor, top, cylinder or cone."""
+    out = [
+        FenceZone(z.name, [_circle(*z.center_m, z.radius_m)], z.base_m, z.top_m, z)
+        for z in sc.no_fly
+    ]
     for pr in sc.no_fly_prisms.prisms:
-        out.append((pr.name, list(pr.rings), pr.floor_m, pr.top_m, None))
+        out.append(FenceZone(pr.name, list(pr.rings), pr.floor_m, pr.top_m))
     return out
 
 
@@ -179,23 +187,6 @@ def mission_plan(o: Outcome) -> dict:
         add(NAV_WAYPOINT, FRAME_RELATIVE, [0, 0, 0, None, lat, lon, z - home_alt])
     ((glon, glat, gz),) = _lonlat(t, m.goal_m)
     add(NAV_LAND, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - m.goal_agl_m - home_alt])
-    polygons, circles = [], []
-    for _, rings, _, _, zone in _zones(sc):
-        if zone is not None:  # a cylinder or cone: its base circle
-            ((lon, lat, _),) = _lonlat(t, (*zone.center_m, 0.0))
-            circles.append(
-                {
-                    "circle": {"center": [lat, lon], "radius": zone.radius_m},
-                    "inclusion": False,
-                    "version": 1,
-                }
-            )
-            continue
-        outer = _lonlat(t, np.column_stack([rings[0], np.zeros(len(rings[0]))]))
-        cw = _wound(np.array(outer)[:, :2], clockwise=True)  # QGC: clockwise
-        polygons.append(
-            {"inclusion": False, "polygon": [[la, lo] for lo, la in cw.tolist()], "version": 1}
-        )
     cruise = m.cruise_speed_mps
     return {
         "fileType": "Plan",
@@ -210,7 +201,7 @@ def mission_plan(o: Outcome) -> dict:
             "items": items,
             "version": 2,
         },
-        "geoFence": {"circles": circles, "polygons": polygons, "version": 2},
+        "geoFence": geofence(_zones(sc), t, _lonlat, _wound),
         "rallyPoints": {"points": [], "version": 2},
     }
 
@@ -247,14 +238,17 @@ def _kml_plan(o: Outcome, path: Path) -> None:
         pol = kml.newpolygon(name=name or "building", outerboundaryis=rr[0], innerboundaryis=rr[1:])
         pol.altitudemode, pol.extrude = absolute, 1
         pol.style.polystyle.color = simplekml.Color.changealphaint(200, simplekml.Color.sienna)
-    for name, rings, floor, top, _ in _zones(sc):
-        rr = rings_ll(rings, 0.0)
+    for fz in _zones(sc):
+        rr = rings_ll(fz.rings, 0.0)
         pol = kml.newpolygon(
-            name=name or "no-fly zone", outerboundaryis=rr[0], innerboundaryis=rr[1:]
+            name=fz.name or "no-fly zone", outerboundaryis=rr[0], innerboundaryis=rr[1:]
         )
         pol.altitudemode = simplekml.AltitudeMode.clamptoground
+        why = fz.left_out()
         pol.description = (
-            f"no-fly zone from {_height(floor, 'the ground')} to {_height(top, 'unbounded')}"
+            f"no-fly zone from {_height(fz.floor_m, 'the ground')} to "
+            f"{_height(fz.top_m, 'unbounded')}"
+            + (f"; not in mission.plan's geofence ({why}: a fence has no heights)" if why else "")
         )
         pol.style.polystyle.color = simplekml.Color.changealphaint(90, simplekml.Color.red)
     kml.save(str(path))
@@ -301,6 +295,14 @@ def _geo(coords):
     return np.column_stack([np.round(c[:, :2], 8), np.round(c[:, 2], 3)]).tolist()
 
 
+def _line(coords) -> dict:
+    """A LineString, or a MultiLineString of its parts when it crosses the antimeridian."""
+    parts = split_line(coords)
+    if len(parts) == 1:
+        return {"type": "LineString", "coordinates": _geo(coords)}
+    return {"type": "MultiLineString", "coordinates": [_geo(p) for p in parts]}
+
+
 def _collection(name: str, features: list) -> dict:
     return {"type": "FeatureCollection", "name": name, "features": features}
 
@@ -309,7 +311,7 @@ def _geojson_plan(o: Outcome) -> dict:
     sc, t, m = o.scene, o.scene.terrain, o.scene.mission
     feats = [
         _feature(
-            {"type": "LineString", "coordinates": _geo(_lonlat(t, o.plan.curve))},
+            _line(_lonlat(t, o.plan.curve)),
             kind="planned path",
             algorithm=o.algorithm,
             seed=o.seed,
@@ -332,30 +334,43 @@ def _geojson_plan(o: Outcome) -> dict:
 
     def poly(rings, z):
         """A polygon at the absolute height z, or (z None) draped on the terrain under each
-        vertex."""
+        vertex; a MultiPolygon of its parts when it crosses the antimeridian."""
 
-        def ring(r):
-            xy = np.vstack([r, r[:1]])
+        def ring(xy):
+            xy = np.vstack([xy, xy[:1]])
             zs = t.height(xy) if z is None else np.full(len(xy), z)
-            return _geo(_lonlat(t, np.column_stack([xy, zs])))
+            return _lonlat(t, np.column_stack([xy, zs]))
 
-        return {
-            "type": "Polygon",
-            "coordinates": [
-                ring(r) for r in (_wound(rings[0], False), *(_wound(h, True) for h in rings[1:]))
-            ],
-        }
+        ll = [ring(_wound(rings[0], False)), *(ring(_wound(h, True)) for h in rings[1:])]
+        if not crosses_antimeridian(ll):
+            return {"type": "Polygon", "coordinates": [_geo(r) for r in ll]}
+        parts = []
+        for part in split_rings([np.array(r)[:-1] for r in ll]):
+            closed = [np.vstack([r, r[:1]]) for r in part]
+            if z is None:
+                zs = [t.height(lonlat_to_local(t, r)) for r in closed]
+            else:
+                zs = [np.full(len(r), z) for r in closed]
+            parts.append(
+                [
+                    _geo(np.column_stack([_wound(r, k > 0), h]))
+                    for k, (r, h) in enumerate(zip(closed, zs, strict=True))
+                ]
+            )
+        return {"type": "MultiPolygon", "coordinates": parts}
 
     for name, rings, roof in _blocks(sc):
         feats.append(_feature(poly(rings, roof), kind="building", name=name, top_m=roof))
-    for name, rings, floor, top, _ in _zones(sc):
+    for fz in _zones(sc):
+        floor, top = fz.floor_m, fz.top_m
         feats.append(
             _feature(
-                poly(rings, floor if math.isfinite(floor) else None),  # its floor, or the ground
+                poly(fz.rings, floor if math.isfinite(floor) else None),  # its floor, or the ground
                 kind="no-fly zone",
-                name=name,
+                name=fz.name,
                 floor_m=floor if math.isfinite(floor) else None,
                 top_m=top if math.isfinite(top) else None,
+                in_geofence=not fz.left_out(),
             )
         )
     return _collection(f"{sc.name} plan", feats)
@@ -363,9 +378,8 @@ def _geojson_plan(o: Outcome) -> dict:
 
 def _geojson_flight(o: Outcome) -> dict:
     log = o.log
-    coords = _geo(_lonlat(o.scene.terrain, flight_track(o)))
     feat = _feature(
-        {"type": "LineString", "coordinates": coords},
+        _line(_lonlat(o.scene.terrain, flight_track(o))),
         kind="flown track",
         exit_status=log.status.value,
         duration_s=log.duration_s,
@@ -399,6 +413,14 @@ def write_exports(folder: Path, o: Outcome) -> list[Path]:
         out.append(folder / "flight.kml")
         text("flight.geojson", _geojson_flight(o))
     return out
+
+
+def export_note(o: Outcome) -> str:
+    """What the written exports leave out, one line for the run's summary ("" when nothing):
+    the no-fly zones mission.plan's geofence cannot state (``exports_geometry``)."""
+    if o.verdict != "flyable" or not georeferenced(o.scene.terrain):
+        return ""
+    return fence_note(_zones(o.scene))
 
 
 def remove_stale_exports(folder: Path, written: list[Path]) -> None:
