@@ -26,6 +26,7 @@ from psoba.errors import InputError, require_numbers
 from psoba.geometry import box_table, first_box_hit, first_prism_hit, prism_table
 from psoba.scene import Scene, Wind
 from psoba.scene_ranges import ON_GROUND_M
+from psoba.scene_wind import wind_in_grid
 
 from .exits import (
     CHECK_HZ,
@@ -117,7 +118,7 @@ def fly(
     sensor_seed: int | None = None,
 ) -> FlightLog:
     """Fly ``reference`` with ``vehicle`` under ``controller`` in ``scene`` (terrain, buildings)
-    and ``wind`` (default: the scene's).
+    and ``wind`` (default: the scene's; true axes, turned into the grid's: ``wind_in_grid``).
 
     The vehicle is reset to the reference's start (on its legs if the start is on the ground,
     else in a hover) and the controller is reset: both may be reused from flight to flight. A
@@ -125,7 +126,6 @@ def fly(
     gravity ``vehicle.gear_m`` up (``Reference.starting_at``), and the controller's integrators
     are held (``hold_integrators``, where it has one) until the vehicle has lifted off its gear.
     The controller acts on the state read after the previous physics step.
-
     Args:
         seed: seeds the vehicle's random processes (the turbulence); recorded in the log.
         progress: optional callable(sim_time_s, total_s) called about once a simulated second.
@@ -135,7 +135,7 @@ def fly(
         sensor_seed: seeds the sensors' noise (default: ``seed``).
     """
     config = config or FlightConfig()
-    wind = scene.wind if wind is None else wind
+    wind = wind_in_grid(scene.wind if wind is None else wind, scene.terrain)
     seed = _seed(seed)
     profile = sensor_profile("ideal" if sensors is None else sensors)
     sensor_seed = seed if sensor_seed is None else _seed(sensor_seed)

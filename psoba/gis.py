@@ -58,6 +58,26 @@ def place_text(terrain: Terrain, xy) -> str:
     return lat_lon_text(float(lat), float(lon))
 
 
+def grid_convergence_deg(terrain: Terrain, xy=(0.0, 0.0)) -> float:
+    """The grid convergence at local ``xy`` (default the origin): the bearing of the local +y
+    axis from true north, degrees clockwise (positive: grid north lies east of true north), from
+    the terrain's own map to latitude and longitude; 0 on a terrain without a coordinate system.
+    A true (east, north) vector has the local components of ``psoba.scene_wind.grid_from_true``."""
+    if not georeferenced(terrain):
+        return 0.0
+    x, y = float(xy[0]), float(xy[1])
+    h = 50.0
+    (lon0, lat0), (lon1, lat1) = local_to_lonlat(terrain, np.array([[x, y - h], [x, y + h]]))
+    dlon = (lon1 - lon0 + 180.0) % 360.0 - 180.0
+    lat = math.radians(0.5 * (lat0 + lat1))
+    w = 1.0 - 6.69437999014e-3 * math.sin(lat) ** 2  # WGS84: prime-vertical and meridian radii
+    n = 6378137.0 / math.sqrt(w)
+    m = n * (1.0 - 6.69437999014e-3) / w
+    east = math.radians(dlon) * n * math.cos(lat)
+    north = math.radians(lat1 - lat0) * m
+    return math.degrees(math.atan2(east, north))
+
+
 # ------------------------------------------------------------------ GIS files
 def _read(path: Path, wanted: list[str]):
     """(crs, geometries, {field: values}) of a vector file's first layer."""

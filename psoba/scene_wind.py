@@ -1,9 +1,18 @@
-"""The ``[wind]`` table of a scene file (docs/design.md, "Scene files")."""
+"""The ``[wind]`` table of a scene file (docs/design.md, "Scene files").
+
+The steady wind and the gusts' directions are given in true axes, [east, north, up], whatever
+the DEM's grid; the flight turns them into the local grid's axes (:func:`grid_from_true`) by the
+grid convergence at the scene's origin (``psoba.gis.grid_convergence_deg``).
+"""
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 from .errors import InputError, SceneError, is_whole
 from .scene import Gust, Wind
+from .terrain import Terrain
 
 _ENU = ("east", "north", "up")
 
@@ -49,3 +58,29 @@ def load_wind(r, file: str) -> Wind:
         raise SceneError(f"{file}: wind: {exc}") from None
     wr.done()
     return wind
+
+
+def grid_from_true(v, convergence_deg: float) -> tuple[float, float, float]:
+    """A vector's local (x, y, z) components from its true (east, north, up) ones, on a grid
+    whose +y axis lies ``convergence_deg`` clockwise from true north (the vector unchanged,
+    as given, when it is 0)."""
+    e, n, u = (float(c) for c in v)
+    if convergence_deg == 0.0:
+        return e, n, u
+    g = math.radians(convergence_deg)
+    c, s = math.cos(g), math.sin(g)
+    return e * c - n * s, e * s + n * c, u
+
+
+def wind_in_grid(wind: Wind, terrain: Terrain) -> Wind:
+    """``wind`` (true axes) in the local grid's axes of ``terrain``: its steady wind and gust
+    directions turned by the grid convergence at the origin (itself where that is 0)."""
+    from .gis import grid_convergence_deg
+
+    g = grid_convergence_deg(terrain)
+    if g == 0.0:
+        return wind
+    gusts = tuple(
+        dataclasses.replace(gu, direction=grid_from_true(gu.direction, g)) for gu in wind.gusts
+    )
+    return dataclasses.replace(wind, steady_mps=grid_from_true(wind.steady_mps, g), gusts=gusts)

@@ -33,9 +33,9 @@ from psoba.dem import local_to_lonlat, lonlat_to_local
 from psoba.gis import georeferenced
 
 from .exports_geometry import (
-    FenceZone,
     crosses_antimeridian,
     fence_note,
+    fence_zones,
     geofence,
     split_line,
     split_rings,
@@ -49,7 +49,6 @@ FRAME_GLOBAL, FRAME_MISSION, FRAME_RELATIVE = 0, 2, 3
 AUTOPILOT_PX4, TYPE_QUADROTOR = 12, 2
 SPEED_STEP_MPS = 1.0  # speed items are rounded to this, and written when the speed changes by it
 TRACK_HZ = 5.0  # the flown track's samples per second in flight.kml and flight.geojson
-CIRCLE_VERTICES = 64  # a cylinder or cone drawn as a polygon around its base circle
 
 
 # ------------------------------------------------------------------ geometry
@@ -95,22 +94,9 @@ def _lonlat(terrain, xyz) -> list[list[float]]:
     return [[float(lo), float(la), float(z)] for (lo, la), z in zip(ll, p[:, 2], strict=True)]
 
 
-def _circle(cx, cy, r, n=CIRCLE_VERTICES) -> np.ndarray:
-    """A polygon around a circle (its edges touch it), anticlockwise."""
-    a = 2 * np.pi * np.arange(n) / n
-    R = r / math.cos(math.pi / n)
-    return np.column_stack([cx + R * np.cos(a), cy + R * np.sin(a)])
-
-
-def _zones(sc) -> list[FenceZone]:
-    """Each no-fly zone: its rings (local, anticlockwise outer), floor, top, cylinder or cone."""
-    out = [
-        FenceZone(z.name, [_circle(*z.center_m, z.radius_m)], z.base_m, z.top_m, z)
-        for z in sc.no_fly
-    ]
-    for pr in sc.no_fly_prisms.prisms:
-        out.append(FenceZone(pr.name, list(pr.rings), pr.floor_m, pr.top_m))
-    return out
+def _zones(sc):
+    """(name, rings (local, anticlockwise outer), floor, top, circle or None) of each no-fly zone."""
+    return [(f.name, f.rings, f.floor_m, f.top_m, f.zone) for f in fence_zones(sc)]
 
 
 def _blocks(sc):
@@ -201,7 +187,7 @@ def mission_plan(o: Outcome) -> dict:
             "items": items,
             "version": 2,
         },
-        "geoFence": geofence(_zones(sc), t, _lonlat, _wound),
+        "geoFence": geofence(fence_zones(sc), t, _lonlat, _wound),
         "rallyPoints": {"points": [], "version": 2},
     }
 
@@ -238,7 +224,7 @@ def _kml_plan(o: Outcome, path: Path) -> None:
         pol = kml.newpolygon(name=name or "building", outerboundaryis=rr[0], innerboundaryis=rr[1:])
         pol.altitudemode, pol.extrude = absolute, 1
         pol.style.polystyle.color = simplekml.Color.changealphaint(200, simplekml.Color.sienna)
-    for fz in _zones(sc):
+    for fz in fence_zones(sc):
         rr = rings_ll(fz.rings, 0.0)
         pol = kml.newpolygon(
             name=fz.name or "no-fly zone", outerboundaryis=rr[0], innerboundaryis=rr[1:]
@@ -361,7 +347,7 @@ def _geojson_plan(o: Outcome) -> dict:
 
     for name, rings, roof in _blocks(sc):
         feats.append(_feature(poly(rings, roof), kind="building", name=name, top_m=roof))
-    for fz in _zones(sc):
+    for fz in fence_zones(sc):
         floor, top = fz.floor_m, fz.top_m
         feats.append(
             _feature(
@@ -420,7 +406,7 @@ def export_note(o: Outcome) -> str:
     the no-fly zones mission.plan's geofence cannot state (``exports_geometry``)."""
     if o.verdict != "flyable" or not georeferenced(o.scene.terrain):
         return ""
-    return fence_note(_zones(o.scene))
+    return fence_note(fence_zones(o.scene))
 
 
 def remove_stale_exports(folder: Path, written: list[Path]) -> None:
