@@ -78,6 +78,16 @@ def grid_convergence_deg(terrain: Terrain, xy=(0.0, 0.0)) -> float:
     return math.degrees(math.atan2(east, north))
 
 
+def grid_north_text(terrain: Terrain) -> str:
+    """``; grid north 63.85° east of true north (wind in true axes)``: the grid convergence at
+    the origin, or ``""`` on a terrain without a coordinate system."""
+    if not georeferenced(terrain):
+        return ""
+    g = grid_convergence_deg(terrain)
+    side = "east" if g >= 0 else "west"
+    return f"; grid north {abs(g):.2f}° {side} of true north (the wind is given in true axes)"
+
+
 # ------------------------------------------------------------------ GIS files
 def _read(path: Path, wanted: list[str]):
     """(crs, geometries, {field: values}) of a vector file's first layer."""
