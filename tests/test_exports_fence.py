@@ -172,5 +172,7 @@ min_clearance = 10
         assert min(lons) >= -180.0 and max(lons) <= 180.0
         assert {parts[0][-1][0], parts[1][0][0]} == {180.0, -180.0}
     plan = json.loads((out / "mission.plan").read_text())
-    lons = [i["params"][5] for i in plan["mission"]["items"] if i["command"] == exports.NAV_WAYPOINT]
+    lons = [
+        i["params"][5] for i in plan["mission"]["items"] if i["command"] == exports.NAV_WAYPOINT
+    ]
     assert min(lons) < -179.9 and max(lons) > 179.9

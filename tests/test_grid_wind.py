@@ -24,7 +24,9 @@ def polar_dem(path, n=60, cell=30.0):
 
     z = 100.0 + np.add.outer(np.arange(n), np.arange(n)).astype("float32")
     profile = dict(driver="GTiff", height=n, width=n, count=1, dtype="float32", crs="EPSG:3413")
-    with rasterio.open(path, "w", transform=from_origin(PS_WEST, PS_NORTH, cell, cell), **profile) as ds:
+    with rasterio.open(
+        path, "w", transform=from_origin(PS_WEST, PS_NORTH, cell, cell), **profile
+    ) as ds:
         ds.write(z, 1)
     return path
 
