@@ -10,8 +10,9 @@ pyogrio, their geometry with shapely. Each polygon, and each part of a multipoly
 left out. Coordinates are transformed from the CRS the file declares (GeoJSON: WGS84). Heights
 are metres above the ground at the polygon's centroid: a building stands from the ground up to
 ``height`` above it; a no-fly zone from ``floor`` (none or 0: from the ground) to ``ceiling``
-(none: unbounded). Polygons wholly off the terrain are left out; a file none of whose polygons
-lies on the terrain is refused.
+(none: unbounded). Polygons wholly off the terrain are left out, named in one warning line on
+standard error (with how many features and polygons were kept); a polygon partly on it is kept
+whole; a file none of whose polygons lies on the terrain is refused.
 """
 
 from __future__ import annotations
@@ -256,19 +257,20 @@ def read_prisms(
         raise InputError(f"{label}: some coordinates fall outside its CRS {crs}; check the file")
     x0, y0, x1, y1 = terrain.bounds
     named = name_key or ("name" if "name" in fields else None)
-    out, k = [], 0
+    out, k, off = [], 0, {}
     for (i, _), r in zip(polys, rings, strict=True):
         parts = []
         for v in r:
             parts.append(local[k : k + len(v)])
             k += len(v)
-        lo, hi = parts[0].min(axis=0), parts[0].max(axis=0)
-        if hi[0] < x0 or lo[0] > x1 or hi[1] < y0 or lo[1] > y1:
-            continue  # wholly off the terrain
-        c = shapely.Polygon(parts[0], parts[1:]).centroid
-        ground = float(terrain.height(np.array([c.x, c.y])))
         name = _text(values[named][i]) if named else ""
         name = name or f"{path.stem} {i}"
+        lo, hi = parts[0].min(axis=0), parts[0].max(axis=0)
+        if hi[0] < x0 or lo[0] > x1 or hi[1] < y0 or lo[1] > y1:
+            off[i] = (name, off.get(i, (name, 0))[1] + 1)  # parts wholly off the terrain
+            continue
+        c = shapely.Polygon(parts[0], parts[1:]).centroid
+        ground = float(terrain.height(np.array([c.x, c.y])))
 
         def given(value, key, what, i=i, name=name):  # one value for all, or feature i's
             return value if key is None else _attribute(label, values, key, i, what, name)
@@ -300,7 +302,32 @@ def read_prisms(
             f"{label}: no polygon of it lies on the terrain [{x0:.0f}, {x1:.0f}] × "
             f"[{y0:.0f}, {y1:.0f}] m; check its coordinate system or the DEM window"
         )
+    if off:
+        _warn_off_terrain(label, polys, off, len(out))
     return tuple(out)
+
+
+def _warn_off_terrain(label: str, polys, off: dict, kept: int) -> None:
+    """One line on standard error naming the features (or multipolygon parts) left out because
+    they lie wholly off the terrain (``off``: feature index → (name, parts off)), and how many
+    features and polygons were kept."""
+    import sys
+
+    parts_of: dict[int, int] = {}
+    for i, _ in polys:
+        parts_of[i] = parts_of.get(i, 0) + 1
+    whole = [name for i, (name, n) in off.items() if n == parts_of[i]]
+    partly = [
+        f"{name} ({n} of its {parts_of[i]} parts)"
+        for i, (name, n) in off.items()
+        if n < parts_of[i]
+    ]
+    left = ", ".join(whole + partly)
+    print(
+        f"warning: {label}: left out, wholly off the terrain: {left}; kept {len(parts_of) - len(whole)} "
+        f"of its {len(parts_of)} polygon feature(s), as {kept} polygon(s)",
+        file=sys.stderr,
+    )
 
 
 # ------------------------------------------------------------------ scene-file entries
