@@ -34,6 +34,10 @@ parallels), so a heading needs no correction: the attitude stays the true one. O
 of the two axes differ (k_e − k_n ≤ 0.3 % within 25 km), which turns the direction of a local
 velocity from its true one by at most 1.5 mrad, a gain error of the plant the position loop
 absorbs. The terrain under the vehicle is always looked up in the project's own local frame.
+On a DEM grid turned from true north (its grid convergence) JSBSim's world is that grid taken as
+if its axes were east and north; the scene's wind, given in true axes, is turned into the grid's
+before it comes here (``psoba.scene_wind.wind_in_grid``). Longitude differences are taken the
+short way round (within ±180°), so a flight across the antimeridian keeps a continuous x.
 """
 
 from __future__ import annotations

@@ -5,8 +5,9 @@ scene's terrain is georeferenced (a DEM with a coordinate system; ``docs/design.
 
     mission.plan    QGroundControl's plan (JSON, its published "Plan File Format"), only for a
                     flyable verdict: take-off, a speed item, the waypoints with a speed item
-                    wherever the flown speed changes, landing; the no-fly zones as exclusion
-                    geofences. Altitudes are relative to the home position, the ground under
+                    wherever the flown speed changes, landing; as exclusion geofences the
+                    no-fly zones a fence without heights can state (``exports_geometry``).
+                    Altitudes are relative to the home position, the ground under
                     the start (MAV_FRAME_GLOBAL_RELATIVE_ALT, frame 3)
     plan.kml        Google Earth: the planned path, its waypoints, start and goal, buildings
                     (extruded to their roofs) and no-fly zones; absolute altitudes
@@ -16,6 +17,7 @@ scene's terrain is georeferenced (a DEM with a coordinate system; ``docs/design.
 
 Absolute altitudes are the terrain's: metres above the DEM's vertical datum (mean sea level for
 the built-in DEM), what KML's ``absolute`` means; they are not heights above the WGS84 ellipsoid.
+Longitudes are within ±180°; GeoJSON lines and polygons across the antimeridian are cut there.
 
 The waypoints are the planned curve thinned by Douglas–Peucker in 3-D: every sample of the curve
 lies within ``waypoint_tolerance`` of the straight legs between them.
