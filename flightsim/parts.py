@@ -22,6 +22,8 @@ from typing import TYPE_CHECKING, Protocol, runtime_checkable
 
 import numpy as np
 
+from psoba.errors import InputError
+
 from .controller import Controller, Gains, Limits, Plant
 from .frames import TangentPlane
 from .vehicle import Quadcopter
@@ -134,8 +136,12 @@ def scene_loadout(scene: Scene, vehicle: str | None = None) -> Loadout:
     ``vehicle`` names another model, flown with the scene's charge and, only if it is the
     scene's own model, the scene's payload (another vehicle carries none)."""
     choice = getattr(scene, "vehicle", None)
-    own = choice.model if choice is not None and choice.model else DEFAULT_VEHICLE
-    spec = vehicle_spec(vehicle or own)
+    own = DEFAULT_VEHICLE if choice is None or choice.model is None else choice.model
+    try:  # the scene's own name (even "") is checked, with or without --vehicle
+        own_spec = vehicle_spec(own)
+    except InputError as exc:
+        raise InputError(f"{scene.path or scene.name}: vehicle.model: {exc}") from None
+    spec = vehicle_spec(vehicle) if vehicle else own_spec
     if choice is None:
         return Loadout(spec)
     payload = choice.payload_kg if spec.name == own else 0.0

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from .blocked import blocking
 from .bspline import SplineBasis, arc_length
 from .constraints import Breach, Limits, measure
 from .cost import CostModel, CostParams, CostWeights, Violation
@@ -323,9 +324,7 @@ def _seeded(x0: np.ndarray, enc: Encoding, warm: np.ndarray | None) -> np.ndarra
 
 
 def _floats(terms: dict[str, np.ndarray]) -> dict[str, float]:
-    return {
-        k: (bool(v) if k in ("feasible", "manoeuvre_ok") else float(v)) for k, v in terms.items()
-    }
+    return {k: bool(v) if k in ("feasible", "manoeuvre_ok") else float(v) for k, v in terms.items()}
 
 
 def plan(
@@ -421,6 +420,7 @@ def plan(
             msg += f"; {fixed.message}"
         elif feasible:
             msg += f", within every limit (obstacles {params.margin_m:g} m away)"
+    msg += f"; {blocking(enc, after)}" if not feasible and after.breaches else ""
     return Plan(
         scene_name=scene.name,
         algorithm=alg.name,

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
+from .blocked import impossible
 from .bspline import SplineBasis
 from .constraints import Limits, Measure, measure, obstacle_distances
 from .cost import CostModel
@@ -111,49 +112,19 @@ class _Inside(Exception):
     """An iterate keeps every constraint of the round and costs no more than the round's start."""
 
 
-def impossible(scene, enc: Encoding, lim: Limits) -> str:
-    """Why no path on these planes can keep the limits, when that can be said before trying;
-    "" otherwise.
+class _Stalled(Exception):
+    """An iteration left the round's violation where it was (``stalled``)."""
 
-    - the ceiling at or below the minimum clearance: no height above the terrain is in both;
-    - a take-off or landing point (fixed) that breaks a spatial limit itself;
-    - a climb from take-off to landing steeper than the pitch limit over the longest horizontal
-      path the planes allow: a curve's horizontal length is at most its control polygon's, and
-      |Δz| ≤ tan θ_max · (horizontal length) for any curve that keeps the pitch limit.
-    """
-    air = scene.airspace
-    if air.ceiling_agl_m <= lim.d_min:
-        return (
-            f"the ceiling ({air.ceiling_agl_m:g} m above the ground) is not above the minimum "
-            f"clearance ({lim.d_min:g} m): no height keeps both"
-        )
-    ends = np.array([enc.start, enc.goal])
-    h = scene.terrain.clearance(ends)
-    for k, name in enumerate(("take-off", "landing")):
-        if h[k] < lim.d_min - 1e-6 or h[k] > air.ceiling_agl_m + 1e-6:
-            return (
-                f"the {name} point is {h[k]:.2f} m above the ground, outside "
-                f"[{lim.d_min:g}, {air.ceiling_agl_m:g}] m, and it is fixed"
-            )
-        for kind, d in obstacle_distances(scene, ends[k : k + 1]).items():
-            if d[0] < lim.margin_m - 1e-6:
-                return (
-                    f"the {name} point is {d[0]:.2f} m from a {kind.replace('_', '-')} "
-                    f"obstacle, within the {lim.margin_m:g} m margin, and it is fixed"
-                )
-    lo = np.concatenate([[0.0], enc.lat_lo, [0.0]])
-    hi = np.concatenate([[0.0], enc.lat_hi, [0.0]])
-    side = np.maximum(np.abs(hi[1:] - lo[:-1]), np.abs(hi[:-1] - lo[1:]))
-    longest = float(np.hypot(enc.plane_spacing_m, side).sum())
-    climb = abs(float(enc.goal[2] - enc.start[2]))
-    if climb > math.tan(math.radians(lim.max_pitch_deg)) * longest:
-        return (
-            f"the landing point is {climb:.1f} m {'above' if enc.goal[2] > enc.start[2] else 'below'} "
-            f"the take-off point and no path on the planes runs more than {longest:.1f} m "
-            f"horizontally: it would climb at {math.degrees(math.atan2(climb, longest)):.1f}° on "
-            f"average, more than the {lim.max_pitch_deg:g}° pitch limit"
-        )
-    return ""
+
+STALL_REL = 1e-6  # an iteration that changes the round's violation by less than this of it …
+STALL_FLOOR = 1e-6  # … while it is above this (the constraints' units) makes no progress
+
+
+def stalled(before: float, now: float) -> bool:
+    """No progress on the violation: the round's violation (the sum of its constraints' shortfalls
+    below 0) changed by less than ``STALL_REL`` of itself in one iteration, while above
+    ``STALL_FLOOR`` (below it, what is left is rounding, which SLSQP's next iterate may clear)."""
+    return before > STALL_FLOOR and abs(now - before) <= STALL_REL * before
 
 
 class _Problem:
@@ -393,11 +364,16 @@ def repair(
         rounds += 1
         cons = pr.constraints(pr.select(q))
         seen: list[np.ndarray] = []
+        short = [float(np.maximum(-cons["fun"](q), 0.0).sum())]  # the round's violation
 
-        def watch(xk, seen=seen, cons=cons, q_start=q):
+        def watch(xk, seen=seen, cons=cons, q_start=q, short=short):
             seen.append(np.array(xk))
-            if not rp.polish and cons["fun"](xk).min() >= 0 and pr.cost(xk) <= pr.cost(q_start):
+            g = cons["fun"](xk)
+            if not rp.polish and g.min() >= 0 and pr.cost(xk) <= pr.cost(q_start):
                 raise _Inside
+            short.append(float(np.maximum(-g, 0.0).sum()))
+            if stalled(short[-2], short[-1]):
+                raise _Stalled
 
         try:
             res = minimize(
@@ -415,6 +391,14 @@ def repair(
         except _Inside:
             nit += len(seen)
             q = np.clip(seen[-1], pr.lo, pr.hi)
+        except _Stalled:
+            nit += len(seen)
+            q = np.clip(seen[-1], pr.lo, pr.hi)
+            stopped = (
+                f"gave up: SLSQP iteration {len(seen)} of round {rounds} changed the violation of "
+                f"the round's constraints ({short[-1]:.6g}) by less than {STALL_REL:g} of it, "
+                "no progress"
+            )
         except _Stop:
             nit += len(seen)
             q = seen[-1] if seen else q

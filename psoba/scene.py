@@ -139,10 +139,12 @@ class Wind:
 
 @dataclass(frozen=True)
 class VehicleChoice:
-    """The scene's ``[vehicle]``: a model of ``flightsim.vehicles`` ("": the default), the
-    payload it carries (kg) and its pack's charge at take-off (0–1]."""
+    """The scene's ``[vehicle]``: a model of ``flightsim.vehicles`` (None: not given, the
+    default; a name given, even "", is checked where it is flown:
+    ``flightsim.parts.scene_loadout``), the payload it carries (kg) and its pack's charge at
+    take-off (0–1]."""
 
-    model: str = ""
+    model: str | None = None
     payload_kg: float = 0.0
     battery_soc: float = 1.0
 
@@ -163,10 +165,11 @@ class Weather:
 
 @dataclass(frozen=True)
 class SensorsChoice:
-    """The scene's ``[sensors]``: a profile of ``flightsim.sensors`` ("": the default, checked
-    where it is flown: ``validation.pipeline.scene_sensors``)."""
+    """The scene's ``[sensors]``: a profile of ``flightsim.sensors`` (None: not given, the
+    default; a name given, even "", is checked where it is flown:
+    ``validation.pipeline.scene_sensors``)."""
 
-    profile: str = ""
+    profile: str | None = None
 
 
 @dataclass(frozen=True)

@@ -366,13 +366,12 @@ def load_scene(spec: str | Path) -> Scene:
 
     vr, vehicle = r.sub("vehicle"), VehicleChoice()
     if vr is not None:
-        vehicle = VehicleChoice(
-            vr.string("model", ""), vr.number("payload_kg", 0.0), vr.number("battery_soc", 1.0)
-        )
+        model = vr.string("model") if vr.has("model") else None  # "" too: refused when flown
+        vehicle = VehicleChoice(model, vr.number("payload_kg", 0.0), vr.number("battery_soc", 1.0))
         vr.done()
     sr, sensors = r.sub("sensors"), SensorsChoice()
     if sr is not None:
-        sensors = SensorsChoice(sr.string("profile", ""))
+        sensors = SensorsChoice(sr.string("profile") if sr.has("profile") else None)
         sr.done()
     m = r.sub("mission", required=True)
     assert m is not None

@@ -83,7 +83,7 @@ def test_the_builtin_scenes_name_their_sensors_and_the_flag_comes_first():
 
 def test_a_scene_without_sensors_flies_standard_and_its_table_is_read(tmp_path):
     plain = load_scene(_scene(tmp_path))
-    assert plain.sensors.profile == "" and scene_sensors(plain).name == "standard"
+    assert plain.sensors.profile is None and scene_sensors(plain).name == "standard"
     own = load_scene(_scene(tmp_path, '[sensors]\nprofile = "degraded"\n'))
     assert scene_sensors(own).name == "degraded"
     assert scene_sensors(own, "ideal").ideal

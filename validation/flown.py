@@ -245,7 +245,7 @@ def flight_checks(
         ),
         {"tolerance_m": lim.goal_tolerance_m, "navigation_3sigma_m": nav_3s},
     )
-    energy = battery_checks(log, lim)
+    energy = [_energy_detail(c, log) for c in battery_checks(log, lim)]
     held = np.zeros(len(tf), dtype=bool)  # the controller holding its tilt limit
     if len(pf):
         held = log.tilt_limited[finite] & (tilt <= lim.max_tilt_deg + TILT_HELD_DEG)
@@ -324,6 +324,35 @@ def flight_checks(
     out += energy  # the pack and the weather: judged on the flight as it was
     out.append(cut(reached))
     return out
+
+
+def energy_limit(log: FlightLog, reserve: float) -> str:
+    """The energy limit a flight met, in words: the energy it drew against what the pack held
+    above the landing reserve at take-off (that energy estimated at the flight's own Wh per
+    fraction of charge), and whether it ran the pack empty; "" without a pack."""
+    soc = log.battery_soc[np.isfinite(log.battery_soc)] if len(log.t) else np.empty(0)
+    used, end = float(log.energy_used_wh), float(log.battery_remaining_frac)
+    if not len(soc) or not (math.isfinite(used) and math.isfinite(end)):
+        return ""
+    start = float(soc[0])
+    drawn = start - end
+    above = max(start - reserve, 0.0)
+    have = f"≈ {used * above / drawn:.1f} Wh" if drawn > 1e-9 else "no energy"
+    empty = (
+        "ran the pack empty in the air after" if log.status is ExitStatus.BATTERY_EMPTY else "used"
+    )
+    return (
+        f"the flight {empty} {used:.1f} Wh ({drawn:.0%} of the pack), against {have} above the "
+        f"{reserve:.0%} landing reserve at its take-off charge of {start:.0%}"
+    )
+
+
+def _energy_detail(c: CheckResult, log: FlightLog) -> CheckResult:
+    """A failed battery reserve, with the energy limit in words (:func:`energy_limit`)."""
+    if c.id != "battery_reserve" or c.passed:
+        return c
+    words = energy_limit(log, c.limit)
+    return replace(c, detail=f"{c.detail}; {words}" if c.detail else words) if words else c
 
 
 def cut_short(c: CheckResult) -> bool:

@@ -110,12 +110,24 @@ def scene_sensors(scene: Scene, name: str | None = None) -> SensorProfile:
     if name is not None:
         return sensor_profile(name)
     own = scene.sensors.profile
-    if not own:
+    if own is None:  # not given; a name given, even "", is checked
         return sensor_profile(DEFAULT_SENSORS)
     try:
         return sensor_profile(own)
     except InputError as exc:
         raise InputError(f"{scene.path or scene.name}: sensors.profile: {exc}") from None
+
+
+def require_charge(load: Loadout, limits: FlyLimits) -> None:
+    """Refuse (InputError) a pack whose charge at take-off is at or below the landing reserve
+    (``FlyLimits.min_battery_reserve_frac``): no flight, however short, lands above it."""
+    soc, reserve = load.battery_soc, limits.min_battery_reserve_frac
+    if soc <= reserve:
+        raise InputError(
+            f"vehicle battery_soc = {soc:g} is at or below the {reserve:g} landing reserve "
+            f"(min_battery_reserve_frac): the {load.spec.name} would land under it however short "
+            "the flight; charge the pack above the reserve or lower it in a gates file"
+        )
 
 
 def flight_path(scene: Scene, p: Plan) -> np.ndarray:
@@ -172,11 +184,13 @@ def run(
     the vehicle flown (default: the scene's, ``flightsim.parts.scene_loadout``); ``sensors``:
     the sensor profile or its name (default: the scene's, :func:`scene_sensors`)."""
     profile = _profile(scene, sensors)  # an unknown name is refused before planning
+    load = vehicle or scene_loadout(scene)
+    require_charge(load, limits or FlyLimits.for_vehicle(load.spec))  # before planning too
     t = time.perf_counter()
     p = plan(scene, algorithm, params, rng=seed, callback=plan_progress)
     plan_s = time.perf_counter() - t
     o = judge(
-        scene, p, seed, wind, limits, speed, flight, flight_progress, vehicle, profile, sensor_seed
+        scene, p, seed, wind, limits, speed, flight, flight_progress, load, profile, sensor_seed
     )
     o.timings_s["plan"] = plan_s
     return o

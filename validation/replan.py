@@ -14,7 +14,10 @@ for up to ``replan`` more attempts; a change of the speed alone flies the same p
 of the flown attempt that failed the fewest checks (the earliest of equals), with every
 attempt's reason. A failure the plan cannot act on (the navigation, a goal not reached without a
 failed limit), a limit no path can meet, or a plan the planner could not keep inside the
-tightened limits ends it.
+tightened limits ends it; so does a plan that is an earlier attempt's path node for node, to be
+flown at the same speed. The new seed's draws are made, but when none of them beats the warm
+start (as on a scene no path can cross) the planner returns that path again, and flying it would
+repeat that attempt: the attempt is recorded, not flown, with ``same_as`` that attempt's index.
 """
 
 from __future__ import annotations
@@ -81,7 +84,20 @@ def _entry(k, seed, o, setup, changes, failures) -> dict:
         "outcome": "",
         "limit": None,
         "chosen": False,
+        "same_as": None,
     }
+
+
+def _same_path(attempts: list[Attempt], p: Plan, setup) -> int | None:
+    """The index of an earlier attempt that planned the same nodes as ``p`` and flew them at
+    the same cruise speed (None when there is none): flying ``p`` would repeat that attempt."""
+    for a in attempts:
+        e = a.entry
+        if e["setup"]["cruise_speed_mps"] == setup.cruise_mps and np.array_equal(
+            a.plan.nodes, p.nodes
+        ):
+            return e["index"]
+    return None
 
 
 def replanned(
@@ -101,10 +117,14 @@ def replanned(
 ):
     """Plan, fly and judge with up to ``replan`` replans (module docstring); ``disperse``: a
     function of an Outcome giving it with its dispersed flights' robustness (or None)."""
+    from flightsim.parts import scene_loadout
     from flightsim.trajectory import SpeedLimits
 
-    from .pipeline import judge
+    from .checks import FlyLimits
+    from .pipeline import judge, require_charge
 
+    vehicle = vehicle or scene_loadout(scene)
+    require_charge(vehicle, limits or FlyLimits.for_vehicle(vehicle.spec))  # before planning
     params = params or PlanParams()
     setup = Setup(scene, params, float(scene.mission.cruise_speed_mps))
     attempts: list[Attempt] = []
@@ -128,6 +148,19 @@ def replanned(
                 warm_start=warm,
             )
         plan_s = time.perf_counter() - t
+        same = None if k == 0 or p is prev.plan else _same_path(attempts, p, setup)
+        if same is not None:  # nothing new to fly: say so and stop
+            o = replace(outcomes[same], plan=p, timings_s={"plan": plan_s})
+            e = _entry(k, s, o, setup, changes, failures_of(o))
+            e["same_as"] = same
+            e["outcome"] = (
+                f"not flown, not replanned: the planner (seed {s}) found attempt {same}'s path "
+                "again, node for node (nothing it drew beat that path, from which it started); "
+                "flying it again would repeat that attempt"
+            )
+            attempts.append(Attempt(p, e))
+            outcomes.append(o)
+            break
         speed = None if k == 0 else SpeedLimits(cruise_mps=setup.cruise_mps)
         o = judge(
             scene,
@@ -179,7 +212,8 @@ def replanned(
         prev = Attempt(p, e)
     chosen = next((i for i, a in enumerate(attempts) if a.entry["flyable"]), None)
     if chosen is None:  # none flyable: the flown attempt that failed the fewest checks
-        flown = [i for i, o in enumerate(outcomes) if o.log is not None] or [len(attempts) - 1]
+        own = [i for i, a in enumerate(attempts) if a.entry["same_as"] is None]
+        flown = [i for i in own if outcomes[i].log is not None] or [own[-1]]
         chosen = min(flown, key=lambda i: (len(attempts[i].entry["failed"]), i))
     attempts[chosen].entry["chosen"] = True
     o = outcomes[chosen]

@@ -325,7 +325,7 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
                     old,
                     new,
                     "",
-                    f"{what}: more weight on length and climb, for less energy",
+                    f"{what}{_energy(o, f)}: more weight on length and climb, for less energy",
                     length,
                 )
             )
@@ -397,6 +397,16 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
             return setup, changes, limit
     params = replace(pp, cost=CostParams(**{**cp.__dict__}), weights=CostWeights(**w.__dict__))
     return Setup(sc, params, v), changes, None
+
+
+def _energy(o, f: Failure) -> str:
+    """The energy limit the nominal flight met (``flown.energy_limit``), as ``"; …"``."""
+    from .flown import energy_limit
+
+    if f.source != "nominal" or getattr(o, "log", None) is None:
+        return ""
+    words = energy_limit(o.log, o.limits.min_battery_reserve_frac)
+    return f"; {words}" if words else ""
 
 
 def _beside(o, f: Failure, pp: PlanParams) -> bool:
