@@ -244,7 +244,7 @@ def _command(argv: list[str]) -> int:
         from psoba.scene import load_scene
 
         from . import replan
-        from .pipeline import scene_sensors
+        from .pipeline import require_charge, scene_sensors
 
         scene = load_scene(args.scene)
         try:  # the sensors flown: --sensors, the scene's or standard; an unknown name is refused
@@ -284,6 +284,7 @@ def _command(argv: list[str]) -> int:
         gates = load_gates(args.gates) if args.gates else None
         own = FlyLimits.for_vehicle(load.spec)
         limits = gates.fly_limits(own) if gates else own
+        require_charge(load, limits)  # a take-off charge at or below the reserve: refused
         base_probe = {"scene": {"name": scene.name}}
         baseline = load_baseline(args.baseline, base_probe) if args.baseline else None
         tolerances = gates.tolerances if (gates and gates.tolerances) else None
