@@ -24,6 +24,7 @@ KINDS = {
     "segment": "the minimum segment length",
 }
 SPATIAL = ("terrain", "ceiling", "building", "no_fly", "threat")
+WALL_GRID = (48, 16)  # lateral × vertical points a plane is tried at (:func:`walled`)
 
 
 def impossible(scene, enc: Encoding, lim: Limits) -> str:
@@ -34,7 +35,8 @@ def impossible(scene, enc: Encoding, lim: Limits) -> str:
     - a take-off or landing point (fixed) that breaks a spatial limit itself;
     - a climb from take-off to landing steeper than the pitch limit over the longest horizontal
       path the planes allow: a curve's horizontal length is at most its control polygon's, and
-      |Δz| ≤ tan θ_max · (horizontal length) for any curve that keeps the pitch limit.
+      |Δz| ≤ tan θ_max · (horizontal length) for any curve that keeps the pitch limit;
+    - a plane every point of which, within reach, breaks an obstacle's margin (:func:`walled`).
     """
     air = scene.airspace
     if air.ceiling_agl_m <= lim.d_min:
@@ -68,7 +70,51 @@ def impossible(scene, enc: Encoding, lim: Limits) -> str:
             f"horizontally: it would climb at {math.degrees(math.atan2(climb, longest)):.1f}° on "
             f"average, more than the {lim.max_pitch_deg:g}° pitch limit"
         )
-    return ""
+    return walled(scene, enc, lim)
+
+
+def walled(scene, enc: Encoding, lim: Limits) -> str:
+    """A plane no path gets through, in words, or "". Every curve crosses every plane at a lateral
+    offset within the planes' widest range (a convex combination of its control points') and a
+    height between the clearance and the ceiling (or the encoding's top): when a grid of
+    ``WALL_GRID`` points over that rectangle of a plane all lie deeper inside the obstacles than
+    the margin and the grid's covering radius (times the distances' Lipschitz bound: 1, or a
+    cone's side measured horizontally), every point of it breaks the margin."""
+    if not obstacle_distances(scene, enc.start[None]):
+        return ""
+    air, t = scene.airspace, scene.terrain
+    lo, hi = min(float(enc.lat_lo.min()), 0.0), max(float(enc.lat_hi.max()), 0.0)
+    n_lat, n_h = WALL_GRID
+    dl = (hi - lo) / n_lat
+    lat = lo + (np.arange(n_lat) + 0.5) * dl
+    xy = enc.base[:, None, :] + lat[None, :, None] * enc.lateral  # (n, n_lat, 2)
+    ground = t.height(xy)
+    top = np.minimum(air.ceiling_agl_m, enc.z_hi - ground.min(axis=1))  # (n,) above the ground
+    dh = (top - lim.d_min) / n_h
+    h = lim.d_min + (np.arange(n_h) + 0.5)[None, :] * dh[:, None]  # (n, n_h)
+    pts = np.concatenate(
+        [np.broadcast_to(xy[:, :, None, :], (*xy.shape[:2], n_h, 2)),
+         (ground[:, :, None] + h[:, None, :])[..., None]], axis=-1,
+    )  # fmt: skip
+    lip = max([1.0] + [math.hypot(1.0, z.radius_m / (z.top_m - z.base_m))
+                       for z in scene.no_fly if z.shape == "cone"])  # fmt: skip
+    r = lip * np.hypot(dl / 2, dh / 2 + t.slope_bound * dl / 2)  # (n,)
+    near = obstacle_distances(scene, pts.reshape(-1, 3))
+    d = np.min(np.stack(list(near.values())), axis=0).reshape(pts.shape[:3])
+    shut = np.all(d < (lim.margin_m - r)[:, None, None], axis=(1, 2)) & (top > lim.d_min)
+    if not shut.any():
+        return ""
+    k = int(np.argmax(shut))
+    along = float(np.hypot(*(enc.base[k] - enc.start[:2])))
+    kinds = [KINDS[kd] for kd, v in near.items() if np.any(v.reshape(d.shape)[k] == d[k])]
+    ceiling = f"{air.ceiling_agl_m:g} m" if math.isfinite(air.ceiling_agl_m) else "the search's top"
+    bound = corridor_bound(enc)
+    return (
+        f"every point of the plane {along:.0f} m along the track from the take-off point, from "
+        f"{-lo:.0f} m right to {hi:.0f} m left of the line and from {lim.d_min:g} to {ceiling} "
+        f"above the ground, lies within {lim.margin_m:g} m of {' or '.join(kinds)}: no path on "
+        "the planes gets through" + (f"; {bound}" if bound else "")
+    )
 
 
 def corridor_bound(enc: Encoding) -> str:

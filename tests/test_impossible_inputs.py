@@ -8,7 +8,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from psoba.constraints import Limits
+from psoba.encoding import Encoding
 from psoba.errors import InputError
+from psoba.manoeuvre import plane_spacing_m
 from psoba.planner import PlanParams, plan
 from psoba.scene import load_scene
 from validation import cli
@@ -34,7 +37,26 @@ SMALL = PlanParams(pop=10, iterations=3, n_nodes=10, constraints="hard")
 OPEN = WALL[: WALL.index("[[no_fly]]")]  # the same scene without the zone
 
 
-def test_the_repair_gives_up_at_the_first_iteration_without_progress(write_scene):
+def test_a_wall_across_every_path_is_said_before_any_repair(write_scene):
+    sc = load_scene(str(write_scene(WALL)))
+    p = plan(sc, "psoba", SMALL, rng=1)
+    assert not p.feasible and not p.repaired and p.repair_nfev == 0
+    assert "no path can keep the limits: every point of the plane" in p.repair_message
+    assert "from 100 m right to 100 m left of the line and from 5 to 60 m" in p.repair_message
+    assert "within 1 m of the no-fly zones: no path on the planes gets through" in p.message
+    # with a gap in it no such thing is said
+    from psoba.blocked import walled
+
+    gap = WALL.replace("radius = 150.0", "radius = 90.0")
+    enc = Encoding(load_scene(str(write_scene(gap, name="gap.toml"))), 10)
+    lim = Limits.of(enc.scene, SMALL.cost, 1.0, plane_spacing_m(enc.scene, 10))
+    assert walled(enc.scene, enc, lim) == ""
+
+
+def test_the_repair_gives_up_at_the_first_iteration_without_progress(write_scene, monkeypatch):
+    from psoba import repair
+
+    monkeypatch.setattr(repair, "impossible", lambda *a: "")  # as if the wall were not known
     sc = load_scene(str(write_scene(WALL)))
     p = plan(sc, "psoba", SMALL, rng=1)
     assert not p.feasible and not p.repaired
@@ -70,10 +92,19 @@ def test_the_corridor_is_named_when_it_and_not_the_terrain_bounds_the_search(wri
     assert "beyond it on the left" in p.message
 
 
+def test_a_wall_known_before_planning_ends_the_replanning(write_scene):
+    from validation.replan import replanned
+
+    o = replanned(load_scene(str(write_scene(WALL))), "psoba", 1, SMALL, replan=3)
+    (e,) = [a.entry for a in o.attempts]
+    assert e["outcome"].startswith("not replanned: a limit no path can meet: every point")
+
+
 def test_a_replan_that_plans_the_same_path_again_is_not_flown_and_stops(write_scene, monkeypatch):
-    from validation import pipeline
+    from validation import pipeline, replan
     from validation.replan import attempt_seed, replanned
 
+    monkeypatch.setattr(replan, "_impossible", lambda setup: None)  # replan all the same
     sc = load_scene(str(write_scene(WALL)))
     judged = []
     real = pipeline.judge

@@ -109,8 +109,10 @@ def test_a_goal_steeper_than_the_pitch_limit_is_refused_with_the_numbers(write_s
 def test_the_report_carries_the_repair(write_scene):
     from validation.pipeline import judge
 
+    # zones that touch: a wall the margin closes, too thin where they meet for the planes' grid
+    # (psoba.blocked.walled) to prove it, so the repair runs and fails
     wall = "".join(
-        f"\n[[no_fly]]\ncenter = [50.0, {y:.1f}]\nradius = 12.0\n" for y in (10, 30, 50, 70, 90)
+        f"\n[[no_fly]]\ncenter = [50.0, {y:.1f}]\nradius = 10.0\n" for y in (10, 30, 50, 70, 90)
     )
     text = STEEP.replace("goal = [55.0, 50.0, 60.0]", "goal = [90.0, 50.0, 5.0]")
     text = text.replace("start = [45.0, 50.0, 5.0]", "start = [10.0, 50.0, 5.0]") + wall
