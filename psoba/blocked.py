@@ -136,10 +136,11 @@ def corridor_bound(enc: Encoding) -> str:
     )
 
 
-def blocking(enc: Encoding, after: Measure) -> str:
+def blocking(enc: Encoding, after: Measure, said: str = "") -> str:
     """What blocks a plan that breaks a limit: the constraint with the largest violation left
     (``after.breaches`` come worst first) and, when it is a spatial one, whether the corridor
-    confines the search (:func:`corridor_bound`); "" when nothing is broken."""
+    confines the search (:func:`corridor_bound`, unless ``said`` says it already); "" when
+    nothing is broken."""
     if not after.breaches:
         return ""
     worst = after.breaches[0]
@@ -148,5 +149,5 @@ def blocking(enc: Encoding, after: Measure) -> str:
     out = f"blocked by {kind} (the largest violation left: {share:.3g} of {after.total:.3g})"
     if worst.constraint in SPATIAL:
         bound = corridor_bound(enc)
-        out += f"; {bound}" if bound else ""
+        out += f"; {bound}" if bound and bound not in said else ""
     return out

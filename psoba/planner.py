@@ -420,7 +420,7 @@ def plan(
             msg += f"; {fixed.message}"
         elif feasible:
             msg += f", within every limit (obstacles {params.margin_m:g} m away)"
-    msg += f"; {blocking(enc, after)}" if not feasible and after.breaches else ""
+    msg += f"; {blocking(enc, after, msg)}" if not feasible and after.breaches else ""
     return Plan(
         scene_name=scene.name,
         algorithm=alg.name,

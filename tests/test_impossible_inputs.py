@@ -90,6 +90,7 @@ def test_the_corridor_is_named_when_it_and_not_the_terrain_bounds_the_search(wri
     assert "blocked by the buildings" in p.message
     assert "confined to the encoding's corridor, 0.5·|SE_h| = 190 m" in p.message
     assert "beyond it on the left" in p.message
+    assert p.message.count("confined to the encoding's corridor") == 1
 
 
 def test_a_wall_known_before_planning_ends_the_replanning(write_scene):
