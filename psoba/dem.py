@@ -9,15 +9,23 @@ never has to fit in memory whole.
 
 The local frame
     x east, y north, metres, origin at the south-west corner of the window (or of the whole DEM
-    when the scene gives no window). A projected DEM whose units are ground metres keeps its own
-    CRS, shifted. A geographic DEM (degrees), or a projected one whose units are not ground metres
-    (Web Mercator, feet, equirectangular: :func:`psoba.dem_formats.ground_scale`), is projected
-    onto a transverse Mercator centred on the DEM (scale 1 on its central meridian, under 0.01 %
-    off within 100 km), and "the DEM's extent" is then the largest north-aligned rectangle inside
-    its projected outline. Coordinates impossible for the DEM's CRS are a one-line DemError. Either way the extent is spanned by the
-    outermost cell centres (a DEM's value belongs to its cell's centre). A file without a
-    coordinate system (an .asc without .prj, an .npz with ``cell_m``) is taken as metres. Heights are resampled bilinearly onto
-    nodes spaced like the DEM's cells, the first and last node on the window's edges.
+    when the scene gives no window). The window is given in the DEM's frame: a projected DEM
+    whose units are ground metres keeps its own CRS. A geographic DEM (degrees), or a projected
+    one whose units are not ground metres (Web Mercator, feet, equirectangular:
+    :func:`psoba.dem_formats.ground_scale`), is placed on a transverse Mercator centred on the
+    DEM (scale 1 on its central meridian, under 0.01 % off within 100 km), and "the DEM's
+    extent" is then the largest north-aligned rectangle inside its projected outline.
+    Coordinates impossible for the DEM's CRS are a one-line DemError. Either way the extent is
+    spanned by the outermost cell centres (a DEM's value belongs to its cell's centre). A file
+    without a coordinate system (an .asc without .prj, an .npz with ``cell_m``) is taken as
+    metres.
+
+The nodes
+    One on every cell centre under the window and just beyond it (:mod:`psoba.dem_grid`),
+    holding the cell's value: the terrain reproduces the DEM. A geographic DEM's terrain is on
+    an equirectangular frame at the window (its cells fall on a regular grid there). A DEM read
+    as block means, or in projected units that are not ground metres, is resampled bilinearly
+    onto nodes spaced like its cells (or blocks), the first and last on the window's edges.
 
 Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
@@ -53,6 +61,7 @@ from .dem_formats import (
     read_heights,
     transform_points,
 )
+from .dem_grid import cell_centre_grid, geographic_frame
 from .errors import DemError
 from .terrain import Terrain
 
@@ -233,10 +242,7 @@ def load_dem(
             window is mostly nodata.
     """
     lazy_rasterio()
-    from rasterio.enums import Resampling
     from rasterio.fill import fillnodata
-    from rasterio.transform import from_origin
-    from rasterio.warp import reproject
 
     with open_dem(spec, base_dir) as (ds, label, assumed):
         frame = _Frame(ds, label, assumed)
@@ -273,36 +279,21 @@ def load_dem(
             if nx * ny <= MAX_DEM_NODES:
                 break
             factor = max(factor + 1, math.ceil(factor * math.sqrt(nx * ny / MAX_DEM_NODES)))
-        dx = (wx1 - wx0) / (nx - 1)
-        dy = (wy1 - wy0) / (ny - 1)
         X0, Y0, X1, Y1 = ox + wx0, oy + wy0, ox + wx1, oy + wy1
-        win = frame.source_window(ds, X0, Y0, X1, Y1)
-        if win.width < 1 or win.height < 1:
-            raise DemError(
-                f"{label}: the window covers no cell of the DEM; give a window inside it"
-            )
-        values, src_t = read_heights(ds, win, factor, label)
-        # A file without a coordinate system is taken as metres: resample it in a stand-in
-        # metric CRS (source and destination alike, so the transform is the identity).
-        work_crs = frame.crs if frame.crs is not None else _METRIC_STAND_IN
-        dst = np.full((ny, nx), np.nan, dtype=np.float64)
-        dst_t = from_origin(X0 - 0.5 * dx, Y1 + 0.5 * dy, dx, dy)
-        if not np.all(np.isnan(values)):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                reproject(
-                    values,
-                    dst,
-                    src_transform=src_t,
-                    src_crs=ds.crs if ds.crs is not None else work_crs,
-                    src_nodata=np.nan,
-                    dst_transform=dst_t,
-                    dst_crs=work_crs,
-                    dst_nodata=np.nan,
-                    resampling=Resampling.bilinear,
+        crs = frame.crs
+        offset, x0_m, y0_m = (X0, Y0), 0.0, 0.0
+        if factor == 1 and (frame.geographic or not frame.reprojected):
+            # the DEM's own cells, one node on each cell centre (psoba.dem_grid)
+            if frame.geographic:
+                crs, rect, origin, scale = geographic_frame(
+                    frame, ds, None if window_m is None else (X0, Y0, X1, Y1)
                 )
-        # rasterio rows run north to south; the terrain's run south to north.
-        heights = dst[::-1].copy()
+                offset = (0.0, 0.0)
+            else:
+                rect, origin, scale = (X0, Y0, X1, Y1), (X0, Y0), (1.0, 1.0)
+            heights, x0_m, y0_m, dx, dy = cell_centre_grid(ds, rect, origin, scale, label)
+        else:
+            heights, dx, dy = _resampled(ds, frame, label, factor, (X0, Y0, X1, Y1), (nx, ny))
         missing = ~np.isfinite(heights)
         n_missing = int(missing.sum())
         if n_missing > MAX_NODATA_FRACTION * heights.size:
@@ -318,7 +309,7 @@ def load_dem(
                 smoothing_iterations=0,
             ).astype(np.float64)
             heights = np.where(missing, filled, heights)
-        crs_text = frame.crs.to_wkt() if frame.crs is not None else ""
+        crs_text = crs.to_wkt() if crs is not None else ""
         notes = [frame.note] if frame.note else []
         if factor > 1:
             notes.append(
@@ -329,11 +320,51 @@ def load_dem(
             heights,
             dx_m=dx,
             dy_m=dy,
+            x0_m=x0_m,
+            y0_m=y0_m,
             source=f"{label} ({'; '.join(notes)})" if notes else label,
             crs=crs_text,
-            offset_m=(X0, Y0),
+            offset_m=offset,
             filled_cells=n_missing,
         )
+
+
+def _resampled(ds, frame, label, factor, rect, shape):
+    """The heights of a window of a DEM resampled bilinearly onto nodes spaced like its cells
+    (or its f × f blocks), the first and last on the window's edges: for a DEM read as block
+    means, or one whose projected CRS is not in ground metres. Returns (heights south row
+    first, NaN where missing; dx, dy)."""
+    from rasterio.enums import Resampling
+    from rasterio.transform import from_origin
+    from rasterio.warp import reproject
+
+    (X0, Y0, X1, Y1), (nx, ny) = rect, shape
+    dx, dy = (X1 - X0) / (nx - 1), (Y1 - Y0) / (ny - 1)
+    win = frame.source_window(ds, X0, Y0, X1, Y1)
+    if win.width < 1 or win.height < 1:
+        raise DemError(f"{label}: the window covers no cell of the DEM; give a window inside it")
+    values, src_t = read_heights(ds, win, factor, label)
+    # A file without a coordinate system is taken as metres: resample it in a stand-in
+    # metric CRS (source and destination alike, so the transform is the identity).
+    work_crs = frame.crs if frame.crs is not None else _METRIC_STAND_IN
+    dst = np.full((ny, nx), np.nan, dtype=np.float64)
+    dst_t = from_origin(X0 - 0.5 * dx, Y1 + 0.5 * dy, dx, dy)
+    if not np.all(np.isnan(values)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            reproject(
+                values,
+                dst,
+                src_transform=src_t,
+                src_crs=ds.crs if ds.crs is not None else work_crs,
+                src_nodata=np.nan,
+                dst_transform=dst_t,
+                dst_crs=work_crs,
+                dst_nodata=np.nan,
+                resampling=Resampling.bilinear,
+            )
+    # rasterio rows run north to south; the terrain's run south to north.
+    return dst[::-1].copy(), dx, dy
 
 
 def _require_crs(terrain: Terrain) -> None:

@@ -26,7 +26,8 @@ class Terrain:
         heights_m: (ny, nx) float64 heights above sea level in metres, row 0 the southern edge.
             Read-only.
         dx_m, dy_m: node spacing east and north, metres.
-        x0_m, y0_m: position of node (0, 0), metres (0 for terrain built by this project).
+        x0_m, y0_m: position of node (0, 0), metres (0 for synthetic terrain; a DEM terrain's
+            nodes sit on its cell centres, from up to a cell west and south of the origin).
         source: where the heights came from (a file path, ``builtin:…`` or ``synthetic``).
         crs: the projected coordinate system the local frame is a shifted copy of (PROJ string
             or WKT), empty for synthetic terrain.

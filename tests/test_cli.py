@@ -14,7 +14,8 @@ def test_real_dem_summary(capsys):
     assert main(["--scene", "real_dem", "--describe"]) == 0
     out = capsys.readouterr().out
     assert "builtin:jacksboro" in out
-    assert "7.00 km × 6.00 km" in out
+    # the 7 × 6 km window, covered by the DEM's cell centres (within a cell beyond each edge)
+    assert "7.09 km × 6.10 km" in out
     assert "under the terrain" in out and "ceiling 120 m above ground" in out
 
 

@@ -102,7 +102,10 @@ def test_srtm_hgt_round_trip_with_voids_filled(tmp_path):
     path = tmp_path / "N36W085.hgt"
     path.write_bytes(elev.tobytes())
     ter = load_dem(str(path), window_m=(40_000.0, 50_000.0, 45_000.0, 55_000.0))
-    assert ter.width_m == pytest.approx(5000.0) and ter.depth_m == pytest.approx(5000.0)
+    # the nodes are the tile's cell centres that cover the window (less than a cell beyond it)
+    x0, y0, x1, y1 = ter.bounds
+    assert -ter.dx_m < x0 <= 0 and 5000.0 <= x1 < 5000.0 + ter.dx_m
+    assert -ter.dy_m < y0 <= 0 and 5000.0 <= y1 < 5000.0 + ter.dy_m
     lo, hi = ter.elevation_range_m
     assert 300 < lo < hi < 300 + 300 + 150
     # north-up: the tile's heights grow north and east

@@ -300,7 +300,7 @@ def test_a_start_by_latitude_and_longitude(tmp_path, capsys):
     assert s.mission.start_m == pytest.approx(metres.mission.start_m, abs=1e-6)
     assert cli.main(["--scene", str(tmp_path / "geo.toml"), "--describe"]) == 0
     out = capsys.readouterr().out
-    assert "start      (5000.0, 3360.0) m" in out and "36.5851 N, 84.1225 W" in out
+    assert "start      (5000.0, 3360.0) m" in out and "36.5852 N, 84.1225 W" in out
     assert "origin     (0, 0) m" in out
 
 

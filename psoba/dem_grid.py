@@ -1,0 +1,114 @@
+"""The terrain's nodes on the DEM's own cell centres (see :mod:`psoba.dem`).
+
+A DEM's value belongs to its cell's centre. The terrain built here has one node on every cell
+centre of the window (and the cells just outside it, so that the nodes cover the window), holding
+that cell's value unchanged: at every cell centre the terrain's height is the DEM's value, and
+between them it is the bilinear interpolation of the four cells around.
+
+The local frame maps the DEM's grid affinely, so that its cell centres fall on a regular grid:
+    - a DEM in ground metres (a projected CRS in metres, or no CRS): its own CRS, shifted so that
+      the window's south-west corner is the origin;
+    - a geographic DEM (degrees): an equirectangular projection (``+proj=eqc``, WGS84) whose
+      origin is the window's south-west corner and whose scales are the ground's at the
+      window's centre: east–west N·cos φ, north–south the meridian radius M, metres per radian.
+      Across a window of half-depth h the east–west scale departs by tan φ · h / M from the
+      ground's (0.04 % at the edges of a 6 km window at 36.6° N). Within 6.6° of the equator,
+      where N·cos φ > M, the east–west scale is M (at most 0.67 % short, on the equator).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .dem_formats import lazy_rasterio, read_heights, transform_points
+
+_A, _F = 6378137.0, 1 / 298.257223563
+_E2 = _F * (2 - _F)
+_TOL = 1e-6  # of a cell: a window edge this close to a cell centre is on it
+
+
+def _radii(lat_deg: float) -> tuple[float, float]:
+    """WGS84 (meridian radius M, prime-vertical radius N) at a geodetic latitude, metres."""
+    w = 1.0 - _E2 * math.sin(math.radians(lat_deg)) ** 2
+    n = _A / math.sqrt(w)
+    return n * (1.0 - _E2) / w, n
+
+
+def geographic_frame(frame, ds, window):
+    """The equirectangular frame of a geographic DEM's window.
+
+    ``window`` is (x0, y0, x1, y1) in ``frame.crs`` (whose south-west corner becomes the origin
+    and whose size in metres is kept), or None for the whole DEM (from its south-west cell
+    centre to its north-east one). Returns (crs, rect, origin, scale): the frame's CRS, the
+    window in longitude and latitude, its origin (lon0, lat0) and the scales, metres per degree
+    of longitude and latitude."""
+    rasterio = lazy_rasterio()
+    if window is None:
+        t = ds.transform
+        lons = (t.c + 0.5 * t.a, t.c + (ds.width - 0.5) * t.a)
+        lats = (t.f + 0.5 * t.e, t.f + (ds.height - 0.5) * t.e)
+        lon0, lat0 = min(lons), min(lats)
+        lat_c = 0.5 * (lats[0] + lats[1])
+    else:
+        x0, y0, x1, y1 = window
+        lon, lat = transform_points(
+            frame.label, frame.crs, "EPSG:4326", [x0, 0.5 * (x0 + x1)], [y0, 0.5 * (y0 + y1)]
+        )
+        lon0, lat0, lat_c = float(lon[0]), float(lat[0]), float(lat[1])
+    m, n = _radii(lat_c)
+    east = n * math.cos(math.radians(lat_c))
+    rc = min(1.0, east / m)
+    # PROJ's eqc is spherical with the ellipsoid's semi-major axis a: x = a·rc·Δλ, y = a·Δφ;
+    # a unit of a/M metres makes them M·rc·Δλ and M·Δφ.
+    crs = rasterio.crs.CRS.from_proj4(
+        f"+proj=eqc +lat_ts={math.degrees(math.acos(rc)):.15g} +lat_0={lat0:.15g} "
+        f"+lon_0={lon0:.15g} +x_0=0 +y_0=0 +ellps=WGS84 +to_meter={_A / m:.17g} +no_defs"
+    )
+    k = math.pi / 180.0
+    scale = (m * rc * k, m * k)
+    if window is None:
+        rect = (lon0, lat0, max(lons), max(lats))
+    else:
+        rect = (lon0, lat0, lon0 + (x1 - x0) / scale[0], lat0 + (y1 - y0) / scale[1])
+    return crs, rect, (lon0, lat0), scale
+
+
+def _span(lo: float, hi: float, origin: float, step: float, count: int) -> tuple[int, int]:
+    """First and last cell (index along an axis whose cell centres are origin + (i + ½)·step)
+    whose centres cover [lo, hi]: the last centre at or before lo, the first at or after hi."""
+    a, b = ((v - origin) / step - 0.5 for v in (lo, hi))
+    a, b = min(a, b), max(a, b)
+    i0 = math.floor(a + _TOL)
+    i1 = math.ceil(b - _TOL)
+    return max(0, min(i0, count - 1)), max(0, min(i1, count - 1))
+
+
+def cell_centre_grid(ds, rect, origin, scale, label):
+    """The DEM's cells covering a rectangle of its own coordinates, as terrain nodes.
+
+    Args:
+        ds: the open dataset (north-up or bottom-up, not rotated).
+        rect: (umin, vmin, umax, vmax) in the dataset's coordinates.
+        origin: (u0, v0), the dataset coordinates of the local origin.
+        scale: (ax, ay), local metres per unit of the dataset's coordinates.
+
+    Returns:
+        (heights south row first with NaN where nodata, x0_m, y0_m, dx_m, dy_m)."""
+    from rasterio.windows import Window
+
+    t = ds.transform
+    (u0, v0), (ax, ay) = origin, scale
+    i0, i1 = _span(rect[0], rect[2], t.c, t.a, ds.width)
+    j0, j1 = _span(rect[1], rect[3], t.f, t.e, ds.height)
+    if i1 <= i0:  # at least two nodes a side
+        i0, i1 = (i0, i0 + 1) if i0 + 1 < ds.width else (i0 - 1, i0)
+    if j1 <= j0:
+        j0, j1 = (j0, j0 + 1) if j0 + 1 < ds.height else (j0 - 1, j0)
+    values, _ = read_heights(ds, Window(i0, j0, i1 - i0 + 1, j1 - j0 + 1), 1, label)
+    south = j1 if t.e < 0 else j0  # rows run north to south when e < 0
+    heights = values[::-1] if t.e < 0 else values
+    x0 = ax * (t.c + (i0 + 0.5) * t.a - u0)
+    y0 = ay * (t.f + (south + 0.5) * t.e - v0)
+    return np.ascontiguousarray(heights), x0, y0, ax * abs(t.a), ay * abs(t.e)
