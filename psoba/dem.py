@@ -53,8 +53,10 @@ from .dem_formats import (
     FORMATS,
     MAX_PLAUSIBLE_M,
     MIN_PLAUSIBLE_M,
+    bounds,
     crs_name,
     ground_scale,
+    height_units,
     impossible,
     lazy_rasterio,
     open_dem,
@@ -101,7 +103,7 @@ class _Frame:
         self.src_crs = ds.crs
         self.label = label
         self.note = ""  # how the DEM's coordinates were taken, when it is not plain
-        left, bottom, right, top = ds.bounds
+        left, bottom, right, top = bounds(ds)
         self.geographic = bool(ds.crs is not None and ds.crs.is_geographic)
         self.reprojected = self.geographic
         if self.geographic:
@@ -110,6 +112,16 @@ class _Frame:
                 raise impossible(label, ds, "latitudes beyond ±90°")
             if left < -180.0 - tol_x or right > 360.0 + tol_x:
                 raise impossible(label, ds, "longitudes beyond −180° to 360°")
+            if right > 180.0 + tol_x:  # PROJ gives longitudes in −180…180
+                where, fix = (
+                    ("lie beyond 180°", "shift them into −180…180° (gdal_translate -a_ullr)")
+                    if left >= 180.0 - tol_x
+                    else ("cross the antimeridian", "cut it at 180° (gdalwarp -te)")
+                )
+                raise DemError(
+                    f"{label}: its longitudes {left:.6g}° to {right:.6g}° {where}, which is not "
+                    f"supported (longitudes are read in −180…180°); {fix}"
+                )
             lon_c, lat_0 = 0.5 * (left + right), bottom
         elif ds.crs is not None and ds.crs.is_projected:
             lo, hi, skew = ground_scale(ds, label)
@@ -310,7 +322,7 @@ def load_dem(
             ).astype(np.float64)
             heights = np.where(missing, filled, heights)
         crs_text = crs.to_wkt() if crs is not None else ""
-        notes = [frame.note] if frame.note else []
+        notes = [n for n in (frame.note, height_units(ds, label)[2]) if n]
         if factor > 1:
             notes.append(
                 f"decimated: {factor} × {factor} cells averaged per node, to stay within "
@@ -326,6 +338,7 @@ def load_dem(
             crs=crs_text,
             offset_m=offset,
             filled_cells=n_missing,
+            filled_mask=_frozen(missing) if n_missing else None,
         )
 
 
@@ -344,6 +357,9 @@ def _resampled(ds, frame, label, factor, rect, shape):
     if win.width < 1 or win.height < 1:
         raise DemError(f"{label}: the window covers no cell of the DEM; give a window inside it")
     values, src_t = read_heights(ds, win, factor, label)
+    if src_t.e > 0:  # rows stored south to north: north first, as reproject reads them
+        values = values[::-1]
+        src_t = src_t * src_t.translation(0, values.shape[0]) * src_t.scale(1, -1)
     # A file without a coordinate system is taken as metres: resample it in a stand-in
     # metric CRS (source and destination alike, so the transform is the identity).
     work_crs = frame.crs if frame.crs is not None else _METRIC_STAND_IN
@@ -399,3 +415,8 @@ def lonlat_to_local(terrain: Terrain, lonlat: np.ndarray) -> np.ndarray:
     return np.column_stack(
         [np.asarray(x) - terrain.offset_m[0], np.asarray(y) - terrain.offset_m[1]]
     )
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a

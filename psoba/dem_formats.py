@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import re
 import warnings
 import zipfile
 from collections.abc import Iterator
@@ -208,16 +209,92 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
             raise DemError(
                 f"{label}: rotated rasters are not supported; warp it north-up (gdalwarp)"
             )
+        if ds.transform.a < 0:
+            raise DemError(
+                f"{label}: its columns run from east to west (negative x cell size); warp it "
+                "north-up (gdalwarp)"
+            )
         yield ds, label, ds.crs is None
+
+
+# ------------------------------------------------------------------ heights
+_US_FOOT = 1200.0 / 3937.0
+_LENGTH_UNITS = {  # a band's unit (GDAL's "unit type"), lower case: metres per unit
+    **dict.fromkeys(("m", "metre", "metres", "meter", "meters"), 1.0),
+    **dict.fromkeys(("ft", "foot", "feet", "international foot", "foot (international)"), 0.3048),
+    **dict.fromkeys(
+        ("us survey foot", "us-ft", "ftus", "us_survey_foot", "foot_us", "us foot"), _US_FOOT
+    ),
+}
+_VERTICAL_UNIT = re.compile(r'VERT_CS\[.*?UNIT\["([^"]*)",\s*([0-9.eE+-]+)', re.S)
+
+
+def _unit_words(factor: float) -> str:
+    if abs(factor - 1.0) < 1e-9:
+        return "metres"
+    return "US survey feet" if abs(factor - _US_FOOT) < 1e-9 else "feet"
+
+
+def height_units(ds, label: str) -> tuple[float, float, str]:
+    """How a DEM's stored values become metres: (gain, offset, note) with metres = value · gain
+    + offset. The band's scale and offset (GDAL's, as rasterio's ``scales``/``offsets``) come
+    first, then its vertical unit: the band's unit type or the unit of a compound CRS's vertical
+    part (EPSG:26917+6360: NAVD88 in US survey feet). Feet are converted; any other unit, or two
+    units that disagree, is a one-line DemError. The note says what was done ("" if nothing)."""
+    scale = float(ds.scales[0]) if ds.scales and ds.scales[0] is not None else 1.0
+    offset = float(ds.offsets[0]) if ds.offsets and ds.offsets[0] is not None else 0.0
+    if not (math.isfinite(scale) and math.isfinite(offset)) or scale == 0.0:
+        raise DemError(
+            f"{label}: its band's scale {scale:g} and offset {offset:g} do not make heights; "
+            "fix them (gdal_edit.py -scale / -offset)"
+        )
+    factors: dict[float, str] = {}
+    unit = (ds.units[0] or "").strip() if ds.units else ""
+    if unit:
+        f = _LENGTH_UNITS.get(unit.lower())
+        if f is None:
+            raise DemError(
+                f"{label}: its heights are in {unit!r}, not metres or feet; convert them to "
+                "metres (gdal_calc.py) or set the band's unit (gdal_edit.py -units m)"
+            )
+        factors[f] = f"band unit {unit!r}"
+    if ds.crs is not None:
+        found = _VERTICAL_UNIT.search(ds.crs.to_wkt())
+        if found:
+            f = float(found.group(2))
+            if not any(abs(f - g) < 1e-6 for g in (1.0, 0.3048, _US_FOOT)):
+                raise DemError(
+                    f"{label}: its vertical coordinate system measures heights in "
+                    f"{found.group(1)!r}, not metres or feet; convert them to metres (gdalwarp "
+                    "-t_srs with a vertical CRS in metres)"
+                )
+            f = min((1.0, 0.3048, _US_FOOT), key=lambda g: abs(f - g))
+            factors.setdefault(f, f"vertical CRS unit {found.group(1)!r}")
+    if len(factors) > 1:
+        said = " but ".join(factors.values())
+        raise DemError(
+            f"{label}: its heights' unit is ambiguous ({said}); make them agree "
+            "(gdal_edit.py -units)"
+        )
+    k = next(iter(factors), 1.0)
+    notes = []
+    if scale != 1.0 or offset != 0.0:
+        notes.append(f"stored values × {scale:g} + {offset:g}")
+    if k != 1.0:
+        notes.append(f"heights in {_unit_words(k)} converted to metres")
+    return scale * k, offset * k, ", ".join(notes)
 
 
 # ------------------------------------------------------------------ reading
 def read_heights(ds, win, factor: int, label: str):
-    """The window's heights (float64, NaN where nodata or implausible) and their transform;
-    with ``factor`` > 1 the means of its factor × factor blocks, read in strips of about 256
-    rows so that no more than the result and one strip are ever in memory."""
+    """The window's heights in metres (float64, NaN where nodata or implausible: after the
+    band's scale, offset and unit, :func:`height_units`) and their transform; with ``factor``
+    > 1 the means of its factor × factor blocks, read in strips of about 256 rows so that no
+    more than the result and one strip are ever in memory."""
     rasterio = lazy_rasterio()
     from rasterio.windows import Window
+
+    gain, shift, _ = height_units(ds, label)
 
     def cells(w):
         try:
@@ -228,7 +305,7 @@ def read_heights(ds, win, factor: int, label: str):
             raise DemError(
                 f"{label}: the DEM's data cannot be read (is the file truncated?): {first_line(exc)}"
             ) from None
-        v = np.ma.filled(src.astype(np.float64), np.nan)
+        v = np.ma.filled(src.astype(np.float64), np.nan) * gain + shift
         v[(v < MIN_PLAUSIBLE_M) | (v > MAX_PLAUSIBLE_M)] = np.nan
         return v
 
@@ -288,10 +365,17 @@ def transform_points(label: str, src, dst, xs, ys) -> tuple[np.ndarray, np.ndarr
     return x, y
 
 
-def impossible(label: str, ds, what: str) -> DemError:
+def bounds(ds) -> tuple[float, float, float, float]:
+    """(left, bottom, right, top) of a dataset, bottom below top whether its rows run north to
+    south (the usual) or south to north (a positive y cell size)."""
     b = ds.bounds
+    return b.left, min(b.bottom, b.top), b.right, max(b.bottom, b.top)
+
+
+def impossible(label: str, ds, what: str) -> DemError:
+    left, bottom, right, top = bounds(ds)
     return DemError(
-        f"{label}: its bounds ({b.left:.6g}, {b.bottom:.6g}) to ({b.right:.6g}, {b.top:.6g}) are "
+        f"{label}: its bounds ({left:.6g}, {bottom:.6g}) to ({right:.6g}, {top:.6g}) are "
         f"impossible in its coordinate system {crs_name(ds.crs)} ({what}); its georeference is "
         "wrong: fix the CRS or the corner coordinates (gdal_edit.py -a_srs / -a_ullr)"
     )
@@ -303,7 +387,7 @@ def ground_scale(ds, label: str) -> tuple[float, float, float]:
     Returns (smallest, largest) ground metres per unit along its axes, and the largest departure
     of its axes from a right angle on the ground (degrees). Raises DemError if its coordinates
     are impossible for its CRS (they do not map to longitude and latitude and back)."""
-    left, bottom, right, top = ds.bounds
+    left, bottom, right, top = bounds(ds)
     rx, ry = abs(ds.res[0]), abs(ds.res[1])
     # the centre and the corner cells' centres, and one cell east and north of each
     w, e, s, n = left + 0.5 * rx, right - 0.5 * rx, bottom + 0.5 * ry, top - 0.5 * ry

@@ -112,3 +112,48 @@ def cell_centre_grid(ds, rect, origin, scale, label):
     x0 = ax * (t.c + (i0 + 0.5) * t.a - u0)
     y0 = ay * (t.f + (south + 0.5) * t.e - v0)
     return np.ascontiguousarray(heights), x0, y0, ax * abs(t.a), ay * abs(t.e)
+
+
+def filled_nodata(terrain, curve=None) -> dict:
+    """What was filled of a terrain's nodata, for report.json's scene section: ``nodes`` filled,
+    their ``share`` of the terrain's nodes, ``max_distance_m`` from a filled node to the
+    nearest real one, and ``near_path``: the filled nodes within one cell diagonal of the
+    ground track of ``curve`` ((N, ≥2) points; None: not counted), the nodes the heights under
+    the path are interpolated from."""
+    mask = getattr(terrain, "filled_mask", None)
+    n = int(terrain.filled_cells)
+    out = {"nodes": n, "share": n / terrain.heights_m.size, "max_distance_m": 0.0}
+    if curve is not None:
+        out["near_path"] = 0
+    if mask is None or not n:
+        return out
+    from scipy.ndimage import distance_transform_edt
+    from scipy.spatial import cKDTree
+
+    dist = distance_transform_edt(mask, sampling=(terrain.dy_m, terrain.dx_m))
+    out["max_distance_m"] = float(dist.max())
+    if curve is not None:
+        j, i = np.nonzero(mask)
+        nodes = np.column_stack([terrain.x0_m + i * terrain.dx_m, terrain.y0_m + j * terrain.dy_m])
+        track = np.asarray(curve, dtype=np.float64)[:, :2]
+        # the track sampled every quarter cell: a point of it is within 1/8 cell of a sample
+        s = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(track, axis=0).T))])
+        step = 0.25 * min(terrain.dx_m, terrain.dy_m)
+        at = np.linspace(0.0, s[-1], max(2, math.ceil(s[-1] / step) + 1))
+        track = np.column_stack([np.interp(at, s, track[:, 0]), np.interp(at, s, track[:, 1])])
+        reach = math.hypot(terrain.dx_m, terrain.dy_m) + 0.5 * step
+        d, _ = cKDTree(track).query(nodes, distance_upper_bound=reach)
+        out["near_path"] = int(np.count_nonzero(np.isfinite(d)))
+    return out
+
+
+def filled_warning(fill: dict) -> str:
+    """The warning line for a planned path over filled nodata (:func:`filled_nodata`), or ""."""
+    if not fill.get("near_path"):
+        return ""
+    return (
+        f"warning: {fill['near_path']} of the {fill['nodes']} nodata node(s) filled by "
+        "interpolation lie under the planned path (within a cell of its track; the fill "
+        f"reaches {fill['max_distance_m']:.0f} m from real data): the terrain there is a "
+        "guess, and the clearance checks trust it"
+    )

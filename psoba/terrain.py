@@ -33,6 +33,7 @@ class Terrain:
             or WKT), empty for synthetic terrain.
         offset_m: (east, north) of the local origin in ``crs`` coordinates.
         filled_cells: number of nodata nodes filled by interpolation when the DEM was loaded.
+        filled_mask: (ny, nx) bool, true at those nodes (None when there are none).
     """
 
     heights_m: np.ndarray
@@ -44,6 +45,7 @@ class Terrain:
     crs: str = ""
     offset_m: tuple[float, float] = (0.0, 0.0)
     filled_cells: int = 0
+    filled_mask: np.ndarray | None = field(default=None, repr=False)
     _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
     _coef: np.ndarray = field(init=False, repr=False)
     _coef_planes: np.ndarray = field(init=False, repr=False)

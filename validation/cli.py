@@ -36,6 +36,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from psoba.dem_grid import filled_warning
 from psoba.errors import InputError
 
 from . import dispersions_cli as dispersions
@@ -300,6 +301,8 @@ def _command(argv: list[str]) -> int:
         outcome = replan_run(args, scene, params, wind, limits, load, sensors, bars)
         bars.close()
         report = outcome.report
+        if filled_warning(report["scene"]["nodata_filled"]):
+            print(f"validate: {filled_warning(report['scene']['nodata_filled'])}", file=sys.stderr)
         report["provenance"].update(command_line(argv))  # the arguments as given
         gate_results = evaluate_gates(report, gates) if gates else []
         if baseline is not None:

@@ -56,6 +56,7 @@ from flightsim.sensors import SensorProfile, sensor_profile
 from flightsim.sim import ExitStatus, FlightConfig, FlightLog, fly
 from flightsim.trajectory import Reference, SpeedLimits, timed_reference
 from flightsim.vehicles import Loadout
+from psoba.dem_grid import filled_nodata
 from psoba.errors import InputError
 from psoba.planner import Plan, PlanParams, plan
 from psoba.scene import BUILTIN_SCENES, MAX_FLIGHT_S, Scene, Wind, builtin_scene_path
@@ -347,6 +348,7 @@ def build_report(o: Outcome) -> dict[str, Any]:
             "goal_m": list(m.goal_m),
             "ceiling_agl_m": _num(sc.airspace.ceiling_agl_m),
             "min_clearance_m": _num(sc.airspace.min_clearance_m),
+            "nodata_filled": filled_nodata(sc.terrain, o.plan.curve),
         },
         "vehicle": _vehicle(o.vehicle),
         "sensors": _json(o.sensors.report()) if o.sensors is not None else None,
