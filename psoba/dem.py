@@ -31,7 +31,13 @@ Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
     −450 m or above 8900 m) are never read as terrain. A window with more than half its nodes
     missing is refused; smaller holes are filled by inverse-distance interpolation
-    (``rasterio.fill.fillnodata``) and their number is kept in ``Terrain.filled_cells``.
+    (``rasterio.fill.fillnodata``); their number is kept in ``Terrain.filled_cells``, where
+    they are in ``Terrain.filled_mask`` (report.json: :func:`psoba.dem_grid.filled_nodata`).
+
+Heights
+    In metres: the band's scale and offset applied, feet converted, other units refused
+    (:func:`psoba.dem_formats.height_units`). Rows stored south first (a positive y cell size)
+    are read as well as north first; a geographic DEM past 180° of longitude is refused.
 
 Size
     A window of more than ``MAX_DEM_NODES`` nodes is read as the means of f × f blocks of cells
