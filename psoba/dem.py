@@ -4,8 +4,8 @@ Formats: GeoTIFF (``.tif``/``.tiff``), SRTM (``.hgt``), ESRI ASCII grid (``.asc`
 ``.npz`` and the built-in ``builtin:jacksboro`` (the USGS 3-arc-second DEM that matplotlib ships
 as ``jacksboro_fault_dem.npz``: the Cumberland Mountains around Jellico, Tennessee). All of them
 are read through rasterio (opened by :mod:`psoba.dem_formats`), so a window is a windowed read:
-only the cells under the window (and a two-cell margin) are loaded, and a 3601 × 3601 SRTM tile
-never has to fit in memory whole.
+only the cells under the window (and, where resampled, a two-cell margin) are loaded, and a
+3601 × 3601 SRTM tile never has to fit in memory whole.
 
 The local frame
     x east, y north, metres, origin at the south-west corner of the window (or of the whole DEM
