@@ -300,12 +300,14 @@ def load_dem(
         X0, Y0, X1, Y1 = ox + wx0, oy + wy0, ox + wx1, oy + wy1
         crs = frame.crs
         offset, x0_m, y0_m = (X0, Y0), 0.0, 0.0
-        if factor == 1 and (frame.geographic or not frame.reprojected):
-            # the DEM's own cells, one node on each cell centre (psoba.dem_grid)
-            if frame.geographic:
-                crs, rect, origin, scale = geographic_frame(
-                    frame, ds, None if window_m is None else (X0, Y0, X1, Y1)
-                )
+        geo = None
+        if factor == 1 and frame.geographic:
+            window = None if window_m is None else (X0, Y0, X1, Y1)
+            geo = geographic_frame(frame, ds, window, GROUND_SCALE_TOLERANCE)
+        resampled = factor > 1 or (frame.reprojected and geo is None)
+        if not resampled:  # the DEM's own cells, one node on each cell centre (psoba.dem_grid)
+            if geo is not None:
+                crs, rect, origin, scale = geo
                 offset = (0.0, 0.0)
             else:
                 rect, origin, scale = (X0, Y0, X1, Y1), (X0, Y0), (1.0, 1.0)
@@ -329,6 +331,11 @@ def load_dem(
             heights = np.where(missing, filled, heights)
         crs_text = crs.to_wkt() if crs is not None else ""
         notes = [n for n in (frame.note, height_units(ds, label)[2]) if n]
+        if frame.geographic and factor == 1 and resampled:
+            notes.append(
+                "resampled on a transverse Mercator: on an equirectangular frame its cells "
+                f"would be more than {100 * GROUND_SCALE_TOLERANCE:g} % off scale"
+            )
         if factor > 1:
             notes.append(
                 f"decimated: {factor} × {factor} cells averaged per node, to stay within "

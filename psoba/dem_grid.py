@@ -13,7 +13,9 @@ The local frame maps the DEM's grid affinely, so that its cell centres fall on a
       window's centre: east–west N·cos φ, north–south the meridian radius M, metres per radian.
       Across a window of half-depth h the east–west scale departs by tan φ · h / M from the
       ground's (0.04 % at the edges of a 6 km window at 36.6° N). Within 6.6° of the equator,
-      where N·cos φ > M, the east–west scale is M (at most 0.67 % short, on the equator).
+      where N·cos φ > M, the east–west scale is M (0.67 % short on the equator). Where a scale
+      would be more than the tolerance off somewhere in the window, :func:`geographic_frame`
+      gives None and :mod:`psoba.dem` resamples the DEM on its transverse Mercator instead.
 """
 
 from __future__ import annotations
@@ -36,8 +38,10 @@ def _radii(lat_deg: float) -> tuple[float, float]:
     return n * (1.0 - _E2) / w, n
 
 
-def geographic_frame(frame, ds, window):
-    """The equirectangular frame of a geographic DEM's window.
+def geographic_frame(frame, ds, window, tolerance):
+    """The equirectangular frame of a geographic DEM's window, or None where its scales would
+    depart from the ground's by more than ``tolerance`` somewhere in the window (a window
+    more than 87 km deep at 36° N, or within 3.5° of the equator).
 
     ``window`` is (x0, y0, x1, y1) in ``frame.crs`` (whose south-west corner becomes the origin
     and whose size in metres is kept), or None for the whole DEM (from its south-west cell
@@ -72,6 +76,11 @@ def geographic_frame(frame, ds, window):
         rect = (lon0, lat0, max(lons), max(lats))
     else:
         rect = (lon0, lat0, lon0 + (x1 - x0) / scale[0], lat0 + (y1 - y0) / scale[1])
+    for lat in (rect[1], rect[3]):  # the scales are furthest off at the window's edges
+        m_at, n_at = _radii(lat)
+        east_at = n_at * math.cos(math.radians(lat))
+        if max(abs(m * rc / east_at - 1.0), abs(m / m_at - 1.0)) > tolerance:
+            return None
     return crs, rect, (lon0, lat0), scale
 
 

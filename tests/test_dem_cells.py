@@ -80,3 +80,17 @@ def test_geographic_window_keeps_every_cell_value(tmp_path):
     # (WGS84 meridian radius 6.3589e6 m), of longitude 74.62 m (prime vertical 6.3857e6 m · cos)
     assert ter.dy_m == pytest.approx(92.47, abs=0.01)
     assert ter.dx_m == pytest.approx(74.62, abs=0.01)
+
+
+def test_geographic_dem_on_the_equator_is_resampled_true_to_scale(tmp_path):
+    # on the equator an equirectangular frame cannot have both scales right (N > M): the DEM is
+    # resampled on a transverse Mercator, as a frame 0.67 % off scale is not ground metres
+    res, ny, nx = 1 / 1200, 60, 60
+    rows, cols = np.mgrid[0:ny, 0:nx]
+    elev = (100.0 + 2.0 * cols + 1.0 * (ny - 1 - rows)).astype(np.float32)
+    path = write_tif(tmp_path / "eq.tif", elev, from_origin(10.0, 0.025, res, res), "EPSG:4326")
+    ter = load_dem(str(path))
+    assert "resampled on a transverse Mercator" in ter.source
+    # 59 cells of 1/1200°: 5.47 km east–west (N = a on the equator), 5.43 km north–south (M)
+    assert ter.width_m == pytest.approx(59 / 1200 * np.radians(1) * 6_378_137, rel=1e-3)
+    assert ter.depth_m == pytest.approx(59 / 1200 * np.radians(1) * 6_335_439, rel=1e-3)
