@@ -4,26 +4,40 @@ Formats: GeoTIFF (``.tif``/``.tiff``), SRTM (``.hgt``), ESRI ASCII grid (``.asc`
 ``.npz`` and the built-in ``builtin:jacksboro`` (the USGS 3-arc-second DEM that matplotlib ships
 as ``jacksboro_fault_dem.npz``: the Cumberland Mountains around Jellico, Tennessee). All of them
 are read through rasterio (opened by :mod:`psoba.dem_formats`), so a window is a windowed read:
-only the cells under the window (and a two-cell margin) are loaded, and a 3601 × 3601 SRTM tile
-never has to fit in memory whole.
+only the cells under the window (and, where resampled, a two-cell margin) are loaded, and a
+3601 × 3601 SRTM tile never has to fit in memory whole.
 
 The local frame
     x east, y north, metres, origin at the south-west corner of the window (or of the whole DEM
-    when the scene gives no window). A projected DEM whose units are ground metres keeps its own
-    CRS, shifted. A geographic DEM (degrees), or a projected one whose units are not ground metres
-    (Web Mercator, feet, equirectangular: :func:`psoba.dem_formats.ground_scale`), is projected
-    onto a transverse Mercator centred on the DEM (scale 1 on its central meridian, under 0.01 %
-    off within 100 km), and "the DEM's extent" is then the largest north-aligned rectangle inside
-    its projected outline. Coordinates impossible for the DEM's CRS are a one-line DemError. Either way the extent is spanned by the
-    outermost cell centres (a DEM's value belongs to its cell's centre). A file without a
-    coordinate system (an .asc without .prj, an .npz with ``cell_m``) is taken as metres. Heights are resampled bilinearly onto
-    nodes spaced like the DEM's cells, the first and last node on the window's edges.
+    when the scene gives no window). The window is given in the DEM's frame: a projected DEM
+    whose units are ground metres keeps its own CRS. A geographic DEM (degrees), or a projected
+    one whose units are not ground metres (Web Mercator, feet, equirectangular:
+    :func:`psoba.dem_formats.ground_scale`), is placed on a transverse Mercator centred on the
+    DEM (scale 1 on its central meridian, under 0.01 % off within 100 km), and "the DEM's
+    extent" is then the largest north-aligned rectangle inside its projected outline.
+    Coordinates impossible for the DEM's CRS are a one-line DemError. Either way the extent is
+    spanned by the outermost cell centres (a DEM's value belongs to its cell's centre). A file
+    without a coordinate system (an .asc without .prj, an .npz with ``cell_m``) is taken as
+    metres.
+
+The nodes
+    One on every cell centre under the window and just beyond it (:mod:`psoba.dem_grid`),
+    holding the cell's value: the terrain reproduces the DEM. A geographic DEM's terrain is on
+    an equirectangular frame at the window (its cells fall on a regular grid there). A DEM read
+    as block means, or in projected units that are not ground metres, is resampled bilinearly
+    onto nodes spaced like its cells (or blocks), the first and last on the window's edges.
 
 Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
     −450 m or above 8900 m) are never read as terrain. A window with more than half its nodes
     missing is refused; smaller holes are filled by inverse-distance interpolation
-    (``rasterio.fill.fillnodata``) and their number is kept in ``Terrain.filled_cells``.
+    (``rasterio.fill.fillnodata``); their number is kept in ``Terrain.filled_cells``, where
+    they are in ``Terrain.filled_mask`` (report.json: :func:`psoba.dem_grid.filled_nodata`).
+
+Heights
+    In metres: the band's scale and offset applied, feet converted, other units refused
+    (:func:`psoba.dem_formats.height_units`). Rows stored south first (a positive y cell size)
+    are read as well as north first; a geographic DEM past 180° of longitude is refused.
 
 Size
     A window of more than ``MAX_DEM_NODES`` nodes is read as the means of f × f blocks of cells
@@ -45,14 +59,17 @@ from .dem_formats import (
     FORMATS,
     MAX_PLAUSIBLE_M,
     MIN_PLAUSIBLE_M,
+    bounds,
     crs_name,
     ground_scale,
+    height_units,
     impossible,
     lazy_rasterio,
     open_dem,
     read_heights,
     transform_points,
 )
+from .dem_grid import cell_centre_grid, geographic_frame
 from .errors import DemError
 from .terrain import Terrain
 
@@ -92,7 +109,7 @@ class _Frame:
         self.src_crs = ds.crs
         self.label = label
         self.note = ""  # how the DEM's coordinates were taken, when it is not plain
-        left, bottom, right, top = ds.bounds
+        left, bottom, right, top = bounds(ds)
         self.geographic = bool(ds.crs is not None and ds.crs.is_geographic)
         self.reprojected = self.geographic
         if self.geographic:
@@ -101,6 +118,16 @@ class _Frame:
                 raise impossible(label, ds, "latitudes beyond ±90°")
             if left < -180.0 - tol_x or right > 360.0 + tol_x:
                 raise impossible(label, ds, "longitudes beyond −180° to 360°")
+            if right > 180.0 + tol_x:  # PROJ gives longitudes in −180…180
+                where, fix = (
+                    ("lie beyond 180°", "shift them into −180…180° (gdal_translate -a_ullr)")
+                    if left >= 180.0 - tol_x
+                    else ("cross the antimeridian", "cut it at 180° (gdalwarp -te)")
+                )
+                raise DemError(
+                    f"{label}: its longitudes {left:.6g}° to {right:.6g}° {where}, which is not "
+                    f"supported (longitudes are read in −180…180°); {fix}"
+                )
             lon_c, lat_0 = 0.5 * (left + right), bottom
         elif ds.crs is not None and ds.crs.is_projected:
             lo, hi, skew = ground_scale(ds, label)
@@ -233,10 +260,7 @@ def load_dem(
             window is mostly nodata.
     """
     lazy_rasterio()
-    from rasterio.enums import Resampling
     from rasterio.fill import fillnodata
-    from rasterio.transform import from_origin
-    from rasterio.warp import reproject
 
     with open_dem(spec, base_dir) as (ds, label, assumed):
         frame = _Frame(ds, label, assumed)
@@ -273,36 +297,23 @@ def load_dem(
             if nx * ny <= MAX_DEM_NODES:
                 break
             factor = max(factor + 1, math.ceil(factor * math.sqrt(nx * ny / MAX_DEM_NODES)))
-        dx = (wx1 - wx0) / (nx - 1)
-        dy = (wy1 - wy0) / (ny - 1)
         X0, Y0, X1, Y1 = ox + wx0, oy + wy0, ox + wx1, oy + wy1
-        win = frame.source_window(ds, X0, Y0, X1, Y1)
-        if win.width < 1 or win.height < 1:
-            raise DemError(
-                f"{label}: the window covers no cell of the DEM; give a window inside it"
-            )
-        values, src_t = read_heights(ds, win, factor, label)
-        # A file without a coordinate system is taken as metres: resample it in a stand-in
-        # metric CRS (source and destination alike, so the transform is the identity).
-        work_crs = frame.crs if frame.crs is not None else _METRIC_STAND_IN
-        dst = np.full((ny, nx), np.nan, dtype=np.float64)
-        dst_t = from_origin(X0 - 0.5 * dx, Y1 + 0.5 * dy, dx, dy)
-        if not np.all(np.isnan(values)):
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                reproject(
-                    values,
-                    dst,
-                    src_transform=src_t,
-                    src_crs=ds.crs if ds.crs is not None else work_crs,
-                    src_nodata=np.nan,
-                    dst_transform=dst_t,
-                    dst_crs=work_crs,
-                    dst_nodata=np.nan,
-                    resampling=Resampling.bilinear,
-                )
-        # rasterio rows run north to south; the terrain's run south to north.
-        heights = dst[::-1].copy()
+        crs = frame.crs
+        offset, x0_m, y0_m = (X0, Y0), 0.0, 0.0
+        geo = None
+        if factor == 1 and frame.geographic:
+            window = None if window_m is None else (X0, Y0, X1, Y1)
+            geo = geographic_frame(frame, ds, window, GROUND_SCALE_TOLERANCE)
+        resampled = factor > 1 or (frame.reprojected and geo is None)
+        if not resampled:  # the DEM's own cells, one node on each cell centre (psoba.dem_grid)
+            if geo is not None:
+                crs, rect, origin, scale = geo
+                offset = (0.0, 0.0)
+            else:
+                rect, origin, scale = (X0, Y0, X1, Y1), (X0, Y0), (1.0, 1.0)
+            heights, x0_m, y0_m, dx, dy = cell_centre_grid(ds, rect, origin, scale, label)
+        else:
+            heights, dx, dy = _resampled(ds, frame, label, factor, (X0, Y0, X1, Y1), (nx, ny))
         missing = ~np.isfinite(heights)
         n_missing = int(missing.sum())
         if n_missing > MAX_NODATA_FRACTION * heights.size:
@@ -318,8 +329,13 @@ def load_dem(
                 smoothing_iterations=0,
             ).astype(np.float64)
             heights = np.where(missing, filled, heights)
-        crs_text = frame.crs.to_wkt() if frame.crs is not None else ""
-        notes = [frame.note] if frame.note else []
+        crs_text = crs.to_wkt() if crs is not None else ""
+        notes = [n for n in (frame.note, height_units(ds, label)[2]) if n]
+        if frame.geographic and factor == 1 and resampled:
+            notes.append(
+                "resampled on a transverse Mercator: on an equirectangular frame its cells "
+                f"would be more than {100 * GROUND_SCALE_TOLERANCE:g} % off scale"
+            )
         if factor > 1:
             notes.append(
                 f"decimated: {factor} × {factor} cells averaged per node, to stay within "
@@ -329,11 +345,55 @@ def load_dem(
             heights,
             dx_m=dx,
             dy_m=dy,
+            x0_m=x0_m,
+            y0_m=y0_m,
             source=f"{label} ({'; '.join(notes)})" if notes else label,
             crs=crs_text,
-            offset_m=(X0, Y0),
+            offset_m=offset,
             filled_cells=n_missing,
+            filled_mask=_frozen(missing) if n_missing else None,
         )
+
+
+def _resampled(ds, frame, label, factor, rect, shape):
+    """The heights of a window of a DEM resampled bilinearly onto nodes spaced like its cells
+    (or its f × f blocks), the first and last on the window's edges: for a DEM read as block
+    means, or one whose projected CRS is not in ground metres. Returns (heights south row
+    first, NaN where missing; dx, dy)."""
+    from rasterio.enums import Resampling
+    from rasterio.transform import from_origin
+    from rasterio.warp import reproject
+
+    (X0, Y0, X1, Y1), (nx, ny) = rect, shape
+    dx, dy = (X1 - X0) / (nx - 1), (Y1 - Y0) / (ny - 1)
+    win = frame.source_window(ds, X0, Y0, X1, Y1)
+    if win.width < 1 or win.height < 1:
+        raise DemError(f"{label}: the window covers no cell of the DEM; give a window inside it")
+    values, src_t = read_heights(ds, win, factor, label)
+    if src_t.e > 0:  # rows stored south to north: north first, as reproject reads them
+        values = values[::-1]
+        src_t = src_t * src_t.translation(0, values.shape[0]) * src_t.scale(1, -1)
+    # A file without a coordinate system is taken as metres: resample it in a stand-in
+    # metric CRS (source and destination alike, so the transform is the identity).
+    work_crs = frame.crs if frame.crs is not None else _METRIC_STAND_IN
+    dst = np.full((ny, nx), np.nan, dtype=np.float64)
+    dst_t = from_origin(X0 - 0.5 * dx, Y1 + 0.5 * dy, dx, dy)
+    if not np.all(np.isnan(values)):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            reproject(
+                values,
+                dst,
+                src_transform=src_t,
+                src_crs=ds.crs if ds.crs is not None else work_crs,
+                src_nodata=np.nan,
+                dst_transform=dst_t,
+                dst_crs=work_crs,
+                dst_nodata=np.nan,
+                resampling=Resampling.bilinear,
+            )
+    # rasterio rows run north to south; the terrain's run south to north.
+    return dst[::-1].copy(), dx, dy
 
 
 def _require_crs(terrain: Terrain) -> None:
@@ -368,3 +428,8 @@ def lonlat_to_local(terrain: Terrain, lonlat: np.ndarray) -> np.ndarray:
     return np.column_stack(
         [np.asarray(x) - terrain.offset_m[0], np.asarray(y) - terrain.offset_m[1]]
     )
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a

@@ -26,12 +26,14 @@ class Terrain:
         heights_m: (ny, nx) float64 heights above sea level in metres, row 0 the southern edge.
             Read-only.
         dx_m, dy_m: node spacing east and north, metres.
-        x0_m, y0_m: position of node (0, 0), metres (0 for terrain built by this project).
+        x0_m, y0_m: position of node (0, 0), metres (0 for synthetic terrain; a DEM terrain's
+            nodes sit on its cell centres, from up to a cell west and south of the origin).
         source: where the heights came from (a file path, ``builtin:…`` or ``synthetic``).
         crs: the projected coordinate system the local frame is a shifted copy of (PROJ string
             or WKT), empty for synthetic terrain.
         offset_m: (east, north) of the local origin in ``crs`` coordinates.
         filled_cells: number of nodata nodes filled by interpolation when the DEM was loaded.
+        filled_mask: (ny, nx) bool, true at those nodes (None when there are none).
     """
 
     heights_m: np.ndarray
@@ -43,6 +45,7 @@ class Terrain:
     crs: str = ""
     offset_m: tuple[float, float] = (0.0, 0.0)
     filled_cells: int = 0
+    filled_mask: np.ndarray | None = field(default=None, repr=False)
     _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
     _coef: np.ndarray = field(init=False, repr=False)
     _coef_planes: np.ndarray = field(init=False, repr=False)

@@ -56,6 +56,7 @@ from flightsim.sensors import SensorProfile, sensor_profile
 from flightsim.sim import ExitStatus, FlightConfig, FlightLog, fly
 from flightsim.trajectory import Reference, SpeedLimits, timed_reference
 from flightsim.vehicles import Loadout
+from psoba.dem_grid import filled_nodata
 from psoba.errors import InputError
 from psoba.gis import grid_convergence_deg
 from psoba.planner import Plan, PlanParams, plan
@@ -363,6 +364,7 @@ def build_report(o: Outcome) -> dict[str, Any]:
             "ceiling_agl_m": _num(sc.airspace.ceiling_agl_m),
             "min_clearance_m": _num(sc.airspace.min_clearance_m),
             "grid_convergence_deg": _num(grid_convergence_deg(sc.terrain)),
+            "nodata_filled": filled_nodata(sc.terrain, o.plan.curve),
         },
         "vehicle": _vehicle(o.vehicle),
         "sensors": _json(o.sensors.report()) if o.sensors is not None else None,
