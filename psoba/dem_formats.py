@@ -269,7 +269,10 @@ def height_units(ds, label: str) -> tuple[float, float, str]:
                     "-t_srs with a vertical CRS in metres)"
                 )
             f = min((1.0, 0.3048, _US_FOOT), key=lambda g: abs(f - g))
-            factors.setdefault(f, f"vertical CRS unit {found.group(1)!r}")
+            if factors and all(min(f, g) / max(f, g) > 0.9999 for g in factors):
+                factors = {f: f"vertical CRS unit {found.group(1)!r}"}  # feet both: the CRS's
+            else:
+                factors.setdefault(f, f"vertical CRS unit {found.group(1)!r}")
     if len(factors) > 1:
         said = " but ".join(factors.values())
         raise DemError(

@@ -76,6 +76,14 @@ def test_heights_in_feet_by_compound_crs_become_metres(tmp_path):
     assert "US survey feet converted to metres" in ter.source
 
 
+def test_a_band_in_feet_under_a_vertical_crs_in_us_survey_feet_takes_the_crs_foot(tmp_path):
+    h = heights()
+    stored = (h / US_FOOT).astype(np.float32)
+    ter = load_dem(write(tmp_path / "b.tif", stored, crs="EPSG:26917+6360", units="ft"))
+    np.testing.assert_allclose(ter.heights_m, south_first(h), atol=1e-3)
+    assert "US survey feet converted to metres" in ter.source
+
+
 def test_metres_stay_metres(tmp_path):
     h = heights().astype(np.float32)
     ter = load_dem(write(tmp_path / "m.tif", h, units="metre", crs="EPSG:26917+5703"))

@@ -112,6 +112,14 @@ def test_a_line_across_the_antimeridian_is_cut_there():
     a, b = split_line(west)
     assert a[-1][0] == -180.0 and b[0][0] == 180.0
     assert split_line(line[1:]) == [line[1:]]
+    # a point on ±180° itself lies on its neighbours' side: no part spans the globe
+    touch = [[179.0, 0.0, 0.0], [180.0, 0.5, 0.0], [179.0, 1.0, 0.0]]
+    assert split_line(touch) == [touch]
+    a, b = split_line([[179.0, 0.0, 0.0], [180.0, 0.5, 0.0], [-179.0, 1.0, 0.0]])
+    assert a == [[179.0, 0.0, 0.0], [180.0, 0.5, 0.0]] and b[0] == [-180.0, 0.5, 0.0]
+    assert split_line([[-180.0, 0.0, 0.0], [179.0, 1.0, 0.0]]) == [
+        [[180.0, 0.0, 0.0], [179.0, 1.0, 0.0]]
+    ]
 
 
 def test_a_polygon_across_the_antimeridian_is_cut_into_parts():
@@ -141,11 +149,14 @@ def test_the_flight_frame_wraps_longitude_across_180():
 def test_a_flight_across_the_antimeridian_on_a_utm_dem_is_exported(tmp_path):
     import json
 
+    from psoba.dem import local_to_lonlat, lonlat_to_local
     from validation import cli
 
-    utm_dem(tmp_path / "am.tif", epsg=32760, west=818189.0, north=8140173.0, n=100)
+    t = utm_dem(tmp_path / "am.tif", epsg=32760, west=818189.0, north=8140173.0, n=100)
+    ((_, lat),) = local_to_lonlat(t, np.array([[1500.0, 2600.0]]))
+    x180 = float(lonlat_to_local(t, np.array([[180.0, lat]]))[0][0])  # where 180° runs there
     (tmp_path / "am.toml").write_text(
-        """
+        f"""
 name = "am"
 [terrain]
 dem = "am.tif"
@@ -156,6 +167,10 @@ cruise_speed = 10
 [airspace]
 ceiling_agl = 120
 min_clearance = 10
+[[no_fly]]
+name = "across"
+center = [{x180:.1f}, 2600]
+radius = 100
 """
     )
     out = tmp_path / "o"
@@ -171,6 +186,15 @@ min_clearance = 10
         lons = [c[0] for part in parts for c in part]
         assert min(lons) >= -180.0 and max(lons) <= 180.0
         assert {parts[0][-1][0], parts[1][0][0]} == {180.0, -180.0}
+    doc = json.loads((out / "plan.geojson").read_text())
+    (zone,) = [f for f in doc["features"] if f["properties"]["kind"] == "no-fly zone"]
+    assert zone["geometry"]["type"] == "MultiPolygon"
+    for part in zone["geometry"]["coordinates"]:  # each part on one side, closed, at its floor
+        for ring in part:
+            c = np.asarray(ring)
+            assert np.all(np.abs(c[:, 0]) <= 180.0) and np.all(c[0] == c[-1])
+            assert len({np.sign(x) for x in c[:, 0] if abs(x) < 180.0}) == 1
+            assert c[:, 2] == pytest.approx(zone["properties"]["floor_m"], abs=1e-3)
     plan = json.loads((out / "mission.plan").read_text())
     lons = [
         i["params"][5] for i in plan["mission"]["items"] if i["command"] == exports.NAV_WAYPOINT

@@ -156,6 +156,16 @@ def test_a_charge_at_or_below_the_reserve_is_refused_before_planning(write_scene
         run(load_scene(str(path)), params=SMALL)
 
 
+def test_a_flown_campaign_refuses_a_charge_at_or_below_the_reserve_up_front(write_scene, capsys):
+    path = write_scene(OPEN + "[vehicle]\nbattery_soc = 0.2\n")
+    out = path.parent / "camp"
+    argv = ["campaign", "--scene", str(path), "--runs", "2", "--quiet", "--out", str(out)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "0.25 landing reserve" in err
+    assert not out.exists()
+
+
 def _drained_log(status_name="COMPLETED"):
     from flightsim.sim import ExitStatus
 

@@ -100,7 +100,9 @@ def _rows(path):
 def test_full_rate_around_each_failed_checks_worst_point(failing):
     o, path = failing
     bad = [c for c in o.checks if not c.passed and c.when is not None and math.isfinite(c.when)]
-    assert {c.id for c in bad} >= {"flown_tilt", "cross_track", "climb_rate"}, [(c.id, c.value) for c in o.checks]
+    assert {c.id for c in bad} >= {"flown_tilt", "cross_track", "climb_rate"}, [
+        (c.id, c.value) for c in o.checks
+    ]
     rows = _rows(path)
     t = o.log.t
     for ent in ("/metrics/tilt/flown", "/metrics/cross_track/error", "/flight/vehicle",

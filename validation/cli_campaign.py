@@ -196,12 +196,19 @@ def campaign_main(argv: list[str]) -> int:
         ),
     )  # validate early
     wind = parse_wind(args.wind) if args.wind else None
-    from .pipeline import scene_sensors
+    from .pipeline import require_charge, scene_sensors
 
     try:  # every flight's sensors: an unknown profile is refused before any run starts
         scene_sensors(scene, args.sensors)
     except InputError as exc:
         raise UsageError(f"--sensors: {exc}") if args.sensors is not None else exc from None
+    if args.fly:  # the scene's vehicle and its charge, as every run would refuse them
+        from flightsim.parts import scene_loadout
+
+        from .checks import FlyLimits
+
+        load = scene_loadout(scene)
+        require_charge(load, FlyLimits.for_vehicle(load.spec))
     algs = tuple(a.strip().lower() for a in args.algorithms.split(",") if a.strip())
     spec = campaign.CampaignSpec(
         args.scene,

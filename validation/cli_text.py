@@ -148,7 +148,7 @@ def scene_summary(scene, wind=None, sensors=None) -> str:
         f"nodata     {t.filled_cells} nodes filled by interpolation"
         if t.filled_cells
         else "nodata     none",
-        f"origin     (0, 0) m, the terrain's south-west corner, at {place_text(t, (0.0, 0.0))}{grid_north_text(t)}"
+        f"origin     (0, 0) m, the DEM window's south-west corner, at {place_text(t, (0.0, 0.0))}{grid_north_text(t)}"
         if place_text(t, (0.0, 0.0))
         else None,
         f"start      ({m.start_m[0]:.1f}, {m.start_m[1]:.1f}) m, ground {m.start_m[2] - m.start_agl_m:.1f} m, {m.start_agl_m:g} m above it"

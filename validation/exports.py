@@ -334,17 +334,13 @@ def _geojson_plan(o: Outcome) -> dict:
             return {"type": "Polygon", "coordinates": [_geo(r) for r in ll]}
         parts = []
         for part in split_rings([np.array(r)[:-1] for r in ll]):
-            closed = [np.vstack([r, r[:1]]) for r in part]
+            wound = [_wound(r, k > 0) for k, r in enumerate(part)]  # wound, then sampled
+            closed = [np.vstack([r, r[:1]]) for r in wound]
             if z is None:
                 zs = [t.height(lonlat_to_local(t, r)) for r in closed]
             else:
                 zs = [np.full(len(r), z) for r in closed]
-            parts.append(
-                [
-                    _geo(np.column_stack([_wound(r, k > 0), h]))
-                    for k, (r, h) in enumerate(zip(closed, zs, strict=True))
-                ]
-            )
+            parts.append([_geo(np.column_stack([r, h])) for r, h in zip(closed, zs, strict=True)])
         return {"type": "MultiPolygon", "coordinates": parts}
 
     for name, rings, roof in _blocks(sc):

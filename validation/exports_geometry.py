@@ -212,6 +212,12 @@ def split_line(coords) -> list[list[list[float]]]:
         return [c.tolist()]
     u = _unwrapped(c[:, 0])
     band = np.floor((u + 180.0) / 360.0)  # which copy of ±180° each point lies in
+    on_edge = np.mod(u + 180.0, 360.0) == 0.0  # a point on ±180° itself: its neighbour's side
+    for k in np.flatnonzero(on_edge):
+        j = k - 1 if k > 0 else (1 if not on_edge[1] else -1)
+        if j >= 0:
+            band[k] = band[j]
+            c[k, 0] = math.copysign(180.0, c[j, 0])  # written as the meridian on that side
     parts, part = [], [c[0].tolist()]
     for k in range(1, len(c)):
         if band[k] != band[k - 1]:
@@ -220,7 +226,9 @@ def split_line(coords) -> list[list[list[float]]]:
             a, b = c[k - 1], c[k]
             lat, z = float(a[1] + f * (b[1] - a[1])), float(a[2] + f * (b[2] - a[2]))
             side = 180.0 if band[k] > band[k - 1] else -180.0  # where this part ends
-            parts.append([*part, [side, lat, z]])
+            if part[-1][:2] != [side, lat]:  # unless it ends on the meridian already
+                part.append([side, lat, z])
+            parts.append(part)
             part = [[-side, lat, z]]
         part.append(c[k].tolist())
     return [*parts, part]
