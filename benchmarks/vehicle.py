@@ -36,14 +36,15 @@ AIR_C = 25.0
 COLD_C = (0.0, -10.0)
 
 
-def _hover(load, wind_mps=0.0, seconds=None, rate_hz=500.0, air_c=AIR_C):
+def _hover(load, wind_mps=0.0, seconds=None, rate_hz=None, air_c=AIR_C):
     """(t, tilt rad, esc mean, soc, cells' °C) samples at 1 Hz of a hover 10 m up in air at
-    ``air_c``; until empty if no time."""
+    ``air_c``, at ``rate_hz`` (None: the vehicle's own); until empty if no time."""
     from flightsim.frames import TangentPlane
     from flightsim.parts import default_controller
     from flightsim.trajectory import ReferencePoint
     from flightsim.vehicle import Quadcopter
 
+    rate_hz = rate_hz or load.spec.rate_hz
     q = Quadcopter(TangentPlane(36.5, -84.0), rate_hz, load=load, air_temperature_c=air_c)
     c = default_controller(q)
     q.reset(0.0, 0.0, 10.0, 0.0, 0.0, c.hover_throttle, seed=0)
