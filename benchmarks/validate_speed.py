@@ -125,27 +125,25 @@ def _child(scene: str, out: str) -> None:
     from flightsim.parts import make_vehicle
 
     craft = seen["craft"]  # the bare model: the vehicle flown, built afresh at the same rate
-    bare = make_vehicle(seen["scene"], craft.rate_hz, load=craft.load)
     u = craft.load.plant.hover_throttle
-    bare.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
-    bare.set_turbulence(0, 0.0)
-    bare.set_motors((u, u, u, u))
-    run = bare.fdm.run
-    t = time.perf_counter()
-    for _ in range(seen["steps"]):
-        run()
-    bare_s = time.perf_counter() - t
-    fine_s, fine_steps = None, round(seen["steps"] * 500.0 / craft.rate_hz)
-    if craft.rate_hz != 500.0:  # the same model and flown time at the F450's 500 Hz, beside it
-        fine = make_vehicle(seen["scene"], 500.0, load=craft.load)
-        fine.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
-        fine.set_turbulence(0, 0.0)
-        fine.set_motors((u, u, u, u))
-        run = fine.fdm.run
+
+    def bare_s(rate_hz: float, steps: int) -> float:
+        """``steps`` bare ``FGFDMExec.run()`` calls of the model at ``rate_hz``, hovering at fixed
+        motor commands: their wall time, s."""
+        bare = make_vehicle(seen["scene"], rate_hz, load=craft.load)
+        bare.reset(0.0, 0.0, 500.0, 0.0, 0.0, u, seed=0)
+        bare.set_turbulence(0, 0.0)
+        bare.set_motors((u, u, u, u))
+        run = bare.fdm.run
         t = time.perf_counter()
-        for _ in range(fine_steps):
+        for _ in range(steps):
             run()
-        fine_s = time.perf_counter() - t
+        return time.perf_counter() - t
+
+    own_s = bare_s(craft.rate_hz, seen["steps"])
+    fine_steps = round(seen["steps"] * 500.0 / craft.rate_hz)
+    # the same model and flown time at the F450's 500 Hz, beside it
+    fine_s = bare_s(500.0, fine_steps) if craft.rate_hz != 500.0 else None
     print(
         json.dumps(
             {
@@ -157,7 +155,7 @@ def _child(scene: str, out: str) -> None:
                 "flown_s": seen["flown_s"],
                 "rate_hz": craft.rate_hz,
                 "vehicle": craft.spec.name,
-                "bare_s": bare_s,
+                "bare_s": own_s,
                 "bare_500_s": fine_s,
                 "steps_500": fine_steps,
             }

@@ -31,7 +31,7 @@ _E2 = _F * (2 - _F)
 _TOL = 1e-6  # of a cell: a window edge this close to a cell centre is on it
 
 
-def _radii(lat_deg: float) -> tuple[float, float]:
+def wgs84_radii(lat_deg: float) -> tuple[float, float]:
     """WGS84 (meridian radius M, prime-vertical radius N) at a geodetic latitude, metres."""
     w = 1.0 - _E2 * math.sin(math.radians(lat_deg)) ** 2
     n = _A / math.sqrt(w)
@@ -61,7 +61,7 @@ def geographic_frame(frame, ds, window, tolerance):
             frame.label, frame.crs, "EPSG:4326", [x0, 0.5 * (x0 + x1)], [y0, 0.5 * (y0 + y1)]
         )
         lon0, lat0, lat_c = float(lon[0]), float(lat[0]), float(lat[1])
-    m, n = _radii(lat_c)
+    m, n = wgs84_radii(lat_c)
     east = n * math.cos(math.radians(lat_c))
     rc = min(1.0, east / m)
     # PROJ's eqc is spherical with the ellipsoid's semi-major axis a: x = a·rc·Δλ, y = a·Δφ;
@@ -77,7 +77,7 @@ def geographic_frame(frame, ds, window, tolerance):
     else:
         rect = (lon0, lat0, lon0 + (x1 - x0) / scale[0], lat0 + (y1 - y0) / scale[1])
     for lat in (rect[1], rect[3]):  # the scales are furthest off at the window's edges
-        m_at, n_at = _radii(lat)
+        m_at, n_at = wgs84_radii(lat)
         east_at = n_at * math.cos(math.radians(lat))
         if max(abs(m * rc / east_at - 1.0), abs(m / m_at - 1.0)) > tolerance:
             return None

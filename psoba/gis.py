@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .dem import local_to_lonlat, lonlat_to_local
+from .dem_grid import wgs84_radii
 from .errors import InputError, SceneError
 from .polygons import Prism, PrismKind
 from .scene_ranges import scene_range
@@ -70,11 +71,9 @@ def grid_convergence_deg(terrain: Terrain, xy=(0.0, 0.0)) -> float:
     h = 50.0
     (lon0, lat0), (lon1, lat1) = local_to_lonlat(terrain, np.array([[x, y - h], [x, y + h]]))
     dlon = (lon1 - lon0 + 180.0) % 360.0 - 180.0
-    lat = math.radians(0.5 * (lat0 + lat1))
-    w = 1.0 - 6.69437999014e-3 * math.sin(lat) ** 2  # WGS84: prime-vertical and meridian radii
-    n = 6378137.0 / math.sqrt(w)
-    m = n * (1.0 - 6.69437999014e-3) / w
-    east = math.radians(dlon) * n * math.cos(lat)
+    lat = 0.5 * (lat0 + lat1)
+    m, n = wgs84_radii(lat)
+    east = math.radians(dlon) * n * math.cos(math.radians(lat))
     north = math.radians(lat1 - lat0) * m
     return math.degrees(math.atan2(east, north))
 
