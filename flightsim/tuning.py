@@ -31,6 +31,8 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from psoba.errors import InputError
+
 from . import design as dm
 from .controller import Controller, Gains, Plant
 from .frames import LBF, G, TangentPlane
@@ -92,7 +94,7 @@ def identify(
     vehicle's own) and ``altitude_m`` (the standard atmosphere there) and fit the plant."""
     from scipy.optimize import curve_fit
 
-    q = _quad(rate_hz or vehicle_spec(vehicle).rate_hz, vehicle=vehicle)
+    q = _quad(vehicle_spec(vehicle).rate_hz if rate_hz is None else rate_hz, vehicle=vehicle)
     dt = q.dt
     mass = q.fdm["inertia/mass-slugs"] * 14.59390294
 
@@ -319,8 +321,12 @@ def main(argv=None) -> None:
         "--vehicle", default=DEFAULT_VEHICLE, choices=list(VEHICLES), help="the vehicle"
     )
     args = ap.parse_args(argv)
-    args.rate = args.rate or VEHICLES[args.vehicle].rate_hz
-    plant = identify(args.rate, args.vehicle)
+    if args.rate is None:
+        args.rate = VEHICLES[args.vehicle].rate_hz
+    try:  # a rate the vehicle cannot be flown at: one line
+        plant = identify(args.rate, args.vehicle)
+    except InputError as exc:
+        ap.exit(2, f"{ap.prog}: error: {exc}\n")
     bw = BANDWIDTHS.get(args.vehicle, Bandwidths())
     print("identified plant:", ", ".join(f"{k} {v:g}" for k, v in asdict(plant).items()))
     print(
