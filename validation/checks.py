@@ -67,7 +67,8 @@ CHECKS: dict[str, str] = {
     "flown_no_fly_distance": "flown distance to no-fly zones",
     "flown_threat_distance": "flown distance to threats",
     "flown_tilt": "flown tilt",
-    "body_rates": "body rates",
+    "body_rates": "body rates (roll, pitch)",
+    "yaw_rate": "yaw rate",
     "climb_rate": "climb rate",
     "descent_rate": "descent rate",
     "cross_track": "cross-track error",
@@ -171,6 +172,7 @@ LIMIT_RANGES: dict[str, tuple[float, float]] = {
     "min_segment_m": (0.0, 1000.0),
     "max_tilt_deg": (0.0, 90.0),
     "max_rate_deg_s": (0.0, 2000.0),
+    "max_yaw_rate_deg_s": (0.0, 2000.0),
     "max_climb_mps": (0.0, 60.0),
     "max_descent_mps": (0.0, 60.0),
     "max_cross_track_m": (0.0, 1000.0),
@@ -183,6 +185,7 @@ LIMIT_RANGES: dict[str, tuple[float, float]] = {
 VEHICLE_LIMITS = {
     "max_tilt_deg": "max_tilt_deg",
     "max_rate_deg_s": "max_rate_deg_s",
+    "max_yaw_rate_deg_s": "max_yaw_rate_deg_s",
     "max_climb_mps": "max_climb_mps",
     "max_descent_mps": "max_descent_mps",
     "max_wind_mps": "max_wind_mps",
@@ -202,6 +205,7 @@ class FlyLimits:
     min_segment_m: float = 1.0
     max_tilt_deg: float = 35.0
     max_rate_deg_s: float = 220.0
+    max_yaw_rate_deg_s: float = 120.0
     max_climb_mps: float = 4.0
     max_descent_mps: float = 3.0
     max_cross_track_m: float = 5.0

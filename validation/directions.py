@@ -30,6 +30,7 @@ DIRECTIONS: dict[str, str] = {
     "*.max_path_turn_deg": LOWER,
     "*.max_tilt_deg": LOWER,
     "*.max_body_rate_deg_s": LOWER,
+    "*.max_yaw_rate_deg_s": LOWER,
     "*.max_climb_mps": LOWER,
     "*.max_descent_mps": LOWER,
     "*.max_cross_track_m": LOWER,

@@ -216,9 +216,13 @@ def flight_checks(
             add(c, values, lim.obstacle_margin_m)
         tilt = np.degrees(log.tilt[finite])
         add(_max_check("flown_tilt", tilt, lim.max_tilt_deg, "deg", pf, tf), tilt, lim.max_tilt_deg)
-        rates = np.degrees(np.abs(log.rates[finite]).max(axis=1))
+        # the maker's limits: roll and pitch rates against one, the yaw rate against its own
+        rates = np.degrees(np.abs(log.rates[finite, :2]).max(axis=1))
         lim_rate = lim.max_rate_deg_s
         add(_max_check("body_rates", rates, lim_rate, "deg/s", pf, tf), rates, lim_rate)
+        yaw = np.degrees(np.abs(log.rates[finite, 2]))
+        lim_yaw = lim.max_yaw_rate_deg_s
+        add(_max_check("yaw_rate", yaw, lim_yaw, "deg/s", pf, tf), yaw, lim_yaw)
         vz = log.vel[finite, 2]
         add(_max_check("climb_rate", vz, lim.max_climb_mps, "m/s", pf, tf), vz, lim.max_climb_mps)
         add(

@@ -71,6 +71,7 @@ REPORT_METRICS: tuple[str, ...] = (
     "flight.max_path_turn_deg",
     "flight.max_tilt_deg",
     "flight.max_body_rate_deg_s",
+    "flight.max_yaw_rate_deg_s",
     "flight.max_climb_mps",
     "flight.max_descent_mps",
     "flight.max_cross_track_m",

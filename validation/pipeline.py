@@ -337,6 +337,7 @@ def build_report(o: Outcome) -> dict[str, Any]:
             "max_path_turn_deg": val("path_turn"),
             "max_tilt_deg": val("flown_tilt"),
             "max_body_rate_deg_s": val("body_rates"),
+            "max_yaw_rate_deg_s": val("yaw_rate"),
             "max_climb_mps": val("climb_rate"),
             "max_descent_mps": val("descent_rate"),
             "max_cross_track_m": val("cross_track"),

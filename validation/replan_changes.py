@@ -42,6 +42,7 @@ ACTIONABLE: dict[str, str] = {
     "cross_track": "cross_track",
     "flown_tilt": "manoeuvre",
     "body_rates": "manoeuvre",
+    "yaw_rate": "manoeuvre",
     "motor_saturation": "manoeuvre",
     "climb_rate": "pitch_limit",
     "descent_rate": "pitch_limit",
