@@ -45,6 +45,8 @@ from psoba.manoeuvre import (
 from psoba.planner import Plan
 from psoba.scene import Scene
 
+from .polyline import polyline_minimum
+
 CheckKind = Literal["min", "max"]
 
 # id → display name of every check this module and the pipeline make, in report order
@@ -296,7 +298,7 @@ def plan_checks(scene: Scene, plan: Plan, lim: FlyLimits) -> list[CheckResult]:
         ),
         _max_check("planned_ceiling", clear, ceiling, "m AGL", c),
     ]
-    out += _obstacle_checks("planned", scene, c, None, lim.obstacle_margin_m)
+    out += _obstacle_checks("planned", scene, c, None, lim.obstacle_margin_m, between=True)
     out += manoeuvre_checks(scene, plan, lim)
     return out
 
@@ -324,20 +326,41 @@ def manoeuvre_checks(scene: Scene, plan: Plan, lim: FlyLimits) -> list[CheckResu
     ]
 
 
-def _obstacle_checks(prefix, scene, pts, times, margin, with_values=False, reach_m=0.0) -> list:
+def _obstacle_checks(
+    prefix, scene, pts, times, margin, with_values=False, reach_m=0.0, between=False
+) -> list:
     """The distance checks of every kind of obstacle the scene has, less ``reach_m`` (the flown
-    track: the rotor radius); with ``with_values``, each as (check, per-point signed distances)."""
+    track: the rotor radius); with ``with_values``, each as (check, per-point signed distances);
+    with ``between``, the least distance along the polyline ``pts``, between its samples too
+    (``validation.polyline``: a wall thinner than the samples' spacing, a corner cut between
+    two of them)."""
     out = []
-    for kind, fn, present in (
-        ("building_distance", building_distance, scene.buildings or len(scene.building_prisms)),
-        ("no_fly_distance", no_fly_distance, scene.no_fly or len(scene.no_fly_prisms)),
-        ("threat_distance", threat_distance, scene.threats),
-    ):
+    for kind, fn, present, lipschitz in (
+        ("building_distance", building_distance, scene.buildings or len(scene.building_prisms), 1.0),
+        ("no_fly_distance", no_fly_distance, scene.no_fly or len(scene.no_fly_prisms), _cone_slope(scene)),
+        ("threat_distance", threat_distance, scene.threats, 1.0),
+    ):  # fmt: skip
         if present:
             d = fn(scene, pts) - reach_m
-            c = _min_check(f"{prefix}_{kind}", d, margin, "m", pts, times)
+            at, values = pts, d
+            if between:
+                m = polyline_minimum(lambda q, fn=fn: fn(scene, q) - reach_m, pts, d, lipschitz)
+                if m.value < np.nanmin(d):  # the least lies between two samples
+                    at, values = np.vstack([pts, m.point]), np.append(d, m.value)
+            c = _min_check(f"{prefix}_{kind}", values, margin, "m", at, times)
             out.append((c, d) if with_values else c)
     return out
+
+
+def _cone_slope(scene: Scene) -> float:
+    """How fast the no-fly distance can change a metre moved: 1, or more beside a cone's
+    slanted side, whose horizontal distance also changes with the height."""
+    k = [
+        z.radius_m / (z.top_m - z.base_m)
+        for z in scene.no_fly
+        if z.shape == "cone" and math.isfinite(z.top_m)
+    ]
+    return math.sqrt(1.0 + max(k) ** 2) if k else 1.0
 
 
 def verdict(checks: list[CheckResult]) -> str:

@@ -96,6 +96,32 @@ def w20_warning(wind) -> str | None:
     )
 
 
+def thin_warning(scene) -> str | None:
+    """One line naming the obstacles narrower than the planner's sample spacing (the cost's
+    samples, 2·|SE| over their number, ``psoba.cost.CostModel.samples``), which the planner may
+    pass through unseen; the planned and flown checks measure them between samples too. None
+    when there are none."""
+    from psoba.cost import CostModel
+
+    L0 = math.dist(scene.mission.takeoff_m, scene.mission.landing_m)
+    sizes = [(b.name or "a building", min(b.size_m[:2])) for b in scene.buildings]
+    sizes += [(p.name or "a footprint", p.width_m) for p in scene.prisms]
+    sizes += [(z.name or "a no-fly zone", 2.0 * z.radius_m) for z in scene.no_fly]
+    sizes += [(t.name or "a threat", 2.0 * t.radius_m) for t in scene.threats if t.radius_m > 0]
+    if not sizes or L0 <= 0.0:
+        return None
+    spacing = 2.0 * L0 / CostModel(scene, 1).samples
+    thin = sorted((w, name) for name, w in sizes if w < spacing)
+    if not thin:
+        return None
+    named = ", ".join(f"{name} {_n(w)} m" for w, name in thin[:3])
+    more = f" and {len(thin) - 3} more" if len(thin) > 3 else ""
+    return (
+        f"{len(thin)} obstacle(s) narrower than the planner's sample spacing ({_n(spacing)} m): "
+        f"{named}{more}; a plan may pass through them unseen (the checks measure between samples)"
+    )
+
+
 def _sigmas(fig: dict) -> str:
     s = f"σ_w {_n(fig['sigma_w_mps'])} m/s"
     if "sigma_uv_mps" in fig:
@@ -236,6 +262,7 @@ def scene_summary(scene, wind=None, sensors=None) -> str:
         if wind is None
         else f"weather    {describe_wind(wind)} (from --wind; the scene's: {describe_wind(scene.wind)})",
         f"warning    {w20_warning(flown)}" if w20_warning(flown) else None,
+        f"warning    {thin_warning(scene)}" if thin_warning(scene) else None,
         f"sensors    {describe_sensors(scene, sensors)}" if sensors is not None else None,
         f"direct     {_fmt_km(line.length_m)} straight line ({_fmt_km(line.horizontal_m)} horizontal, {line.climb_m:+.1f} m): "
         f"{100 * line.under_terrain_frac:.0f} % of it under the terrain (up to {line.max_depth_m:.1f} m deep), "
