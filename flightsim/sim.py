@@ -1,7 +1,7 @@
 """fly(): a timed reference flown by a vehicle under a controller, over a scene's terrain.
 
     log = fly(vehicle, controller, reference, scene, wind, seed=1)
-    log = fly_scene(scene, reference, wind, seed=1)   # JSBSim's F450 under the cascade
+    log = fly_scene(scene, reference, wind, seed=1)   # the scene's vehicle in JSBSim under the cascade
 
 The vehicle and the controller are parts passed in (``flightsim.parts``: their protocols and the
 defaults); the loop around them is here: the reference point of each step, the wind and gusts,

@@ -1,6 +1,6 @@
 """Obstacle geometry: signed distance and penetration depth of every kind of obstacle.
 
-The one place where the shapes of a scene's obstacles are written (docs/design.md, "Scenes"):
+The one place where the shapes of a scene's obstacles are written (docs/design.md, "Scene files"):
 the planner's cost, the flyability checks, the flight loop's crash test and scene validation all
 measure points against them here. Local ENU metres, absolute heights, points of shape (..., 3).
 

@@ -1,6 +1,6 @@
 """Scenes: terrain, mission, airspace and obstacles, as frozen dataclasses.
 
-A scene is data (docs/design.md, "Scenes"), read from TOML by :mod:`psoba.scene_file` (whose
+A scene is data (docs/design.md, "Scene files"), read from TOML by :mod:`psoba.scene_file` (whose
 ``load_scene`` and ``builtin_scene_path`` are importable from here too). Every coordinate is local
 ENU metres with the origin at the south-west corner of the scene's terrain (a scene file may give
 a point by latitude and longitude on a georeferenced terrain: it is transformed when read); every

@@ -1,4 +1,4 @@
-"""Reading a scene from TOML (docs/design.md, "Scenes"): the schema, its checks and messages.
+"""Reading a scene from TOML (docs/design.md, "Scene files"): the schema, its checks and messages.
 
 :func:`load_scene` reads a built-in scene or a file into a :class:`psoba.scene.Scene`. Every key
 is typed and every unknown key refused; every error is one :class:`SceneError` line naming the

@@ -14,7 +14,10 @@ lean) above the highest terrain within its rotor radius. It includes the vertica
 landing legs of a start or goal lower than that (the paper's start on the ground): there the
 requirement is min(d, c_end + the horizontal distance from that end's pad), and elsewhere d,
 where c_end is the footprint's clearance at that end (for an end on the ground: standing level on
-its gear where it is), the pad is the circle of the rotor radius around the end, and
+its gear where it is), the start's pad is the circle of the rotor radius around it, the goal's
+the circle of the goal's allowance (the goal tolerance plus the navigation's 3σ, what
+``goal_reached`` accepts; at least the rotor radius), a goal in the air has its requirement
+lowered by that allowance too (``validation.flown.flown_required_clearance``), and
 d = ``flown_clearance_frac`` (0.5) × d_min: the flown track may use up half of the margin, a
 tracking allowance. The flown distances to obstacles are the centre's less the rotor radius.
 

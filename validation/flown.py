@@ -129,7 +129,7 @@ def airborne(clearance_m: np.ndarray) -> slice:
     ``flightsim.exits.TAKEN_OFF_M`` above the terrain to the last (all of them when none is).
     Before and after, the vehicle stands on its gear on a pad, where the terrain check's
     requirement is its own clearance there by construction; the take-off and the landing are
-    judged by the crash rules (docs/design.md, "Exits")."""
+    judged by the crash rules (docs/design.md, "fly")."""
     up = np.flatnonzero(np.asarray(clearance_m) > TAKEN_OFF_M)
     return slice(int(up[0]), int(up[-1]) + 1) if len(up) else slice(0, len(clearance_m))
 

@@ -3,8 +3,8 @@
     outcome = run(scene, algorithm="psoba", seed=1)
     report = outcome.report           # the dict written as report.json
 
-Seeds: the planner's generator is ``default_rng(seed)`` and JSBSim's turbulence is seeded with
-``seed``, the sensors' noise with ``sensor_seed`` (default ``seed``); the same seeds give the same
+Seeds: the planner's generator is ``default_rng(seed)`` and the Dryden turbulence flown
+(``flightsim.turbulence``; JSBSim's own is off) is seeded with ``seed``, the sensors' noise with ``sensor_seed`` (default ``seed``); the same seeds give the same
 plan, the same flight and the same report (wall times aside).
 
 Sensors: the controller flies on what a sensor profile (``flightsim.sensors``) lets its filter
@@ -14,7 +14,7 @@ estimate; the checks judge the true state. The profile is the command line's, el
 A flight may last ``psoba.scene.MAX_FLIGHT_S`` (an hour): a reference that would take longer is
 refused before it is flown (:func:`flight_reference`, an InputError: exit 2 at the command line).
 
-The report's fields are described in ``docs/design.md`` ("Files a run writes"). Its ``format``
+The report's fields are described in ``docs/design.md`` ("report.json"). Its ``format``
 is 2; what changed from format 1:
     - every entry of ``checks`` has an ``id``, its stable name (``checks.CHECKS``; the display
       ``name`` may change, the id does not), and ``extra``, the check's further numbers by name
@@ -25,7 +25,7 @@ is 2; what changed from format 1:
     - ``vehicle``: the vehicle flown (``model``, ``mass_kg``, ``payload_kg``, the pack, the
       maker's limits used); ``flight.energy_used_Wh``, ``flight.battery_remaining_frac``,
       ``flight.min_battery_voltage_V``: its pack over the flight;
-    - ``flight.mean_wind_mps``: the mean wind (ENU, m/s, turbulence included) the vehicle met;
+    - ``flight.mean_wind_mps``: the mean wind (the grid's x, y, z, m/s, turbulence included) the vehicle met;
     - ``weather.temperature_c``: the air at the take-off point; ``flight.battery_temperature_c``
       and ``flight.battery_takeoff_temperature_c``: the pack's cells at landing and take-off;
     - ``scene.path`` of a built-in scene is its place in the package (``psoba/scenes/paper.toml``),
@@ -310,7 +310,7 @@ def _vehicle(load: Loadout | None) -> dict[str, Any] | None:
 
 
 def build_report(o: Outcome) -> dict[str, Any]:
-    """The report (``docs/design.md``, "Files a run writes"), JSON-ready."""
+    """The report (``docs/design.md``, "report.json"), JSON-ready."""
     sc, p, log = o.scene, o.plan, o.log
     by = {c.id: c for c in o.checks}
 

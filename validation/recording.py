@@ -1,6 +1,6 @@
 """The Rerun recording of a run: scene, plan, flight, metrics and violations, with a blueprint.
 
-Entity tree (``docs/design.md``, "Files a run writes"):
+Entity tree (``docs/design.md``, "The Rerun recording"):
     world/…                static: terrain mesh coloured by height, buildings (boxes and
                            footprint prisms, one solid mesh, names at their roofs), no-fly zones
                            (cylinders, cones and prisms), threats, start and goal;

@@ -8,7 +8,7 @@ clearance and ceiling), the plan's parameters (obstacle margin, turn and pitch l
 weights) and the cruise speed. Every change is computed from the failure's own numbers (how far
 the check was outside its limit) and applied to the whole path: the planner has one limit of
 each kind for the path, so the stretch a change names is where the worst point was, and it is
-reported with the change (docs/design.md, "attempts"). ``limit`` is a sentence when a change would
+reported with the change (docs/design.md, "report.json": ``attempts``). ``limit`` is a sentence when a change would
 cross a bound no path can meet (a clearance that reaches the ceiling, a steady wind above the
 vehicle's limit at every altitude, a limit tightened below its floor), else ``None``.
 """
