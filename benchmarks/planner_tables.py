@@ -5,9 +5,12 @@ the ``paper`` scene (Table 3) and on ``real_dem`` (Table 4; the paper's own surv
 available, ours is the Jacksboro DEM), ``--runs`` runs each, seeds from one ``SeedSequence``
 shared by all algorithms (paired: run k of every algorithm starts from the same population).
 Prints the paper's columns with 95 % intervals beside the paper's numbers, the percentage
-differences it claims, paired rank tests, and the share of feasible smoothed paths. This is
-``validate campaign --no-fly`` for both scenes; fitness values cannot match the paper's (its
-cost's scale is lost), the ordering and the ratios can.
+differences it claims, paired rank tests, and the share of feasible smoothed paths. It plans
+with ``CampaignSpec``'s default constraints, the paper's soft penalties: it is
+``validate campaign --no-fly --constraints soft`` for both scenes, the plans of the soft Tables 3
+and 4 (``--constraints soft --replan 0``) for the same seeds, not those of ``validate campaign``'s
+own default, hard constraints. Fitness values cannot match the paper's (its cost's scale is
+lost), the ordering and the ratios can.
 
 ``--budget evaluations`` runs them at equal evaluations instead (every algorithm
 ``--evaluations`` evaluated paths, by default what ``--iterations`` cost BA and PSO), and
