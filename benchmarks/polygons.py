@@ -5,7 +5,7 @@ A town of 500 buildings on a 2 × 2 km grid (footprints 10–40 m, heights 5–3
 load), the best-of time of:
 - depth (the planner's cost: metres inside the deepest building) of the path against today's
   boxes (``geometry.buildings_depth``) and against the same footprints as polygon prisms
-  (``PrismSet.depth``), and the ratio — the issue's bound is 2×;
+  (``PrismSet.depth``), and the ratio — this project's target is at most 2× the boxes' time;
 - the same against the footprints turned by a random angle with their corners cut (octagons, as
   GIS footprints come), which boxes cannot represent;
 - signed distance (the checks) for the same three;

@@ -17,7 +17,7 @@ hover, in discrete time at the controller's step:
 
 The plant is the one identified, in its air: the collective is found for the air the vehicle is
 in, so its loop is the same in any air; the torque channels' gain is ρ/ρ₀·T′(u there)/T′(u₀) of
-the model's (0.85 at 4000 m: docs/design.md, "The air").
+the model's (0.85 at 4000 m: docs/design.md, "The controller", its paragraph "The air").
 
 The loop is broken at ╳, the plant input, with every other loop closed. Margins are given per
 channel at the mixer input (roll, pitch, yaw torque and collective; the linearised axes are

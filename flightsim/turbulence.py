@@ -26,7 +26,7 @@ no part in it: the vehicle only turns this model on for one (``Quadcopter.set_tu
 the words printed for a flight are W20's (``validation.cli_text.turbulence_category``). W20 is
 the mean wind at 20 ft, so the one consistent with a steady wind W_ref at 10 m is
 W_ref·wind_factor(``H20_M``) ≈ 0.932·W_ref; the scene's default (10 m/s) is not derived from it
-(docs/design.md, "Turbulence").
+(docs/design.md, "Frames and units", its paragraph "Turbulence").
 """
 
 from __future__ import annotations

@@ -48,7 +48,7 @@ def load_wind(r, file: str) -> Wind:
     # The reader's own errors already name the file and the key; Wind's checks do not.
     steady = wr.vector("steady", 3, (0.0, 0.0, 0.0), what="[east, north, up] in m/s", names=_ENU)
     # W20 (m/s at 20 ft) sets the turbulence; the severity only turns it on. The default is not
-    # the steady wind's at 20 ft (docs/design.md, "Turbulence"): the summary warns when they differ.
+    # the steady wind's at 20 ft (docs/design.md, "Frames and units": Turbulence): the summary warns when they differ.
     turbulence_wind = wr.number("turbulence_wind", DEFAULT_TURBULENCE_WIND_MPS if sev else 0.0)
     try:
         wind = Wind(

@@ -256,7 +256,7 @@ def test_a_loss_of_control_in_a_gale_names_its_cause_first(tmp_path):
     assert "goal_reached" in cut
     if (
         report["flight"]["exit_status"] == "diverged"
-    ):  # the issue's case: "no NaN" is the end itself
+    ):  # a flight that diverged: "no NaN" fails with the end, cut short by it
         assert "flight_finite" in cut
     # the run-up to the end is the cause's doing; what fails on its own is the wind itself,
     # over the F450's limit, and the flown limits the gale broke before that run-up began

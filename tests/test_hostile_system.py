@@ -39,7 +39,7 @@ FINISHED = ("report.json", "*.rrd", "junit*.xml", "campaign.json", "campaign.csv
 @dataclass
 class Case:
     id: str
-    klass: int  # the class of issue 17: 2 outputs, 3 signals, 4 streams, 5 CRS, 6 resources
+    klass: int  # the case's group, a label in the test ids: 2 outputs, 3 signals, 4 streams, 5 CRS, 6 resources
     argv: object  # list, or a function of the case's folder returning one
     code: int | str  # the exit status, or "run" for the status the run's report.json states
     words: tuple[str, ...] = ()
