@@ -170,3 +170,29 @@ def test_links_between_the_docs_resolve():
             if anchor and dest.suffix == ".md":
                 slugs = {_slug(h) for h in headings(dest.read_text(encoding="utf-8"))}
                 assert anchor in slugs, f"{page.name}: link to {target}: no such section"
+
+
+SECTION_REF = re.compile(r"(design|model)\.md`{0,2},? \(?\"([A-Z][^\"\n]{1,60})\"")
+
+
+def test_named_sections_of_the_docs_exist():
+    """A reference such as docs/design.md, "report.json" names a heading of that page (its start)."""
+    names = {
+        page: [h.lstrip("#").strip() for h in headings((DOCS / f"{page}.md").read_text("utf-8"))]
+        for page in ("design", "model")
+    }
+    dead = sorted(
+        f'{p.relative_to(ROOT).as_posix()}: {page}.md "{name}"'
+        for p, text in text_files()
+        for page, name in SECTION_REF.findall(text)
+        if not any(h.startswith(name) for h in names[page])
+    )
+    assert not dead, f"these name a section the docs do not have: {dead}"
+
+
+def test_nothing_points_at_an_issue_tracker():
+    pattern = re.compile(r"\b(issue|ticket|bug) #?\d+|\bthe issue's\b", re.I)
+    offenders = sorted(
+        p.relative_to(ROOT).as_posix() for p, text in text_files() if pattern.search(text)
+    )
+    assert not offenders, f"the repository has no issue tracker to point at: {offenders}"
