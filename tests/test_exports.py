@@ -71,7 +71,11 @@ def test_mission_plan_round_trips(real_dem):
     items = mission["items"]
     assert [i["doJumpId"] for i in items] == list(range(1, len(items) + 1))
     assert all(i["type"] == "SimpleItem" and len(i["params"]) == 7 for i in items)
-    assert items[0]["command"] == exports.NAV_TAKEOFF and items[-1]["command"] == exports.NAV_LAND
+    # real_dem's goal is in the air: the flight ends hovering there, and so does the mission
+    assert not exports.lands(o.scene)
+    assert items[0]["command"] == exports.NAV_TAKEOFF
+    assert items[-1]["command"] == exports.NAV_LOITER_UNLIM
+    assert not [i for i in items if i["command"] == exports.NAV_LAND]
     nav = [i for i in items if i["command"] != exports.DO_CHANGE_SPEED]
     assert all(i["frame"] == exports.FRAME_RELATIVE for i in nav)  # above home
     speeds = [i["params"][1] for i in items if i["command"] == exports.DO_CHANGE_SPEED]
@@ -87,8 +91,8 @@ def test_mission_plan_round_trips(real_dem):
     assert min(lons) >= JACKSBORO["lon"][0] and max(lons) <= JACKSBORO["lon"][1]
     waypoints, _ = exports.route(o)
     takeoff = np.array([m.takeoff_m])
-    landing = np.array([[*m.goal_m[:2], m.goal_m[2] - m.goal_agl_m]])
-    assert_round_trip(local(o, rows), np.vstack([takeoff, waypoints[1:], landing]))
+    hold = np.array([m.goal_m])  # at the goal's own altitude
+    assert_round_trip(local(o, rows), np.vstack([takeoff, waypoints[1:], hold]))
     # every sample of the planned curve within the tolerance of the legs
     assert len(waypoints) < len(o.plan.curve) / 3
     legs = shapely.LineString(waypoints)
@@ -102,6 +106,34 @@ def test_mission_plan_round_trips(real_dem):
     (tfr,) = o.scene.no_fly_prisms.prisms
     assert len(ring) == len(tfr.vertices)
     assert shapely.Polygon(ring).symmetric_difference(shapely.Polygon(tfr.vertices)).area < 1.0
+
+
+def test_mission_plan_lands_only_at_a_goal_on_the_ground(real_dem, capsys):
+    from dataclasses import replace
+
+    _, d, o = real_dem
+    m = o.scene.mission
+    ground = m.goal_m[2] - m.goal_agl_m
+    # the same goal on the ground: the flight descends from landing_m to it, and so does the mission
+    low = replace(m, goal_m=(*m.goal_m[:2], ground), goal_agl_m=0.0, landing_m=m.goal_m)
+    on_ground = replace(o, scene=replace(o.scene, mission=low))
+    assert exports.lands(on_ground.scene)
+    last = exports.mission_plan(on_ground)["mission"]["items"][-1]
+    assert last["command"] == exports.NAV_LAND
+    home = m.start_m[2] - m.start_agl_m
+    assert_round_trip(
+        local(o, [[last["params"][5], last["params"][4], last["params"][6] + home]]),
+        [[*m.goal_m[:2], ground]],
+    )
+    assert "NAV_LAND" in exports.mission_end(on_ground.scene)
+    assert "holding at the goal, 30 m above the ground" in exports.mission_end(o.scene)
+
+
+def test_the_exported_line_says_how_the_mission_ends(tmp_path, capsys):
+    argv = ["--scene", "real_dem", "--out", str(tmp_path), "--no-recording"]
+    assert cli.main([*argv, "--pop", "10", "--iterations", "3"]) == 0
+    (line,) = [r for r in capsys.readouterr().out.splitlines() if r.startswith("exported")]
+    assert "mission.plan ends holding at the goal" in line and "NAV_LOITER_UNLIM" in line
 
 
 def kml_lines(path):

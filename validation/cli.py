@@ -320,7 +320,7 @@ def _command(argv: list[str]) -> int:
 
                 staged.append(write_recording(stage / f"{scene.name}.rrd", outcome))
             from .dossier import run_files
-            from .exports import export_note, write_exports
+            from .exports import export_note, mission_end, write_exports
 
             exported = write_exports(stage, outcome)  # a georeferenced scene's mission and maps
             staged += exported
@@ -371,7 +371,9 @@ def _command(argv: list[str]) -> int:
                 )
             )
             if exported:
-                print(f"exported   {', '.join(f.name for f in exported)} in {out}")
+                end = next((f"; mission.plan {mission_end(scene)}" for f in exported
+                            if f.name == "mission.plan"), "")  # fmt: skip
+                print(f"exported   {', '.join(f.name for f in exported)} in {out}{end}")
                 if note := export_note(outcome):
                     print(f"           {note}")
             if args.dossier:

@@ -5,7 +5,8 @@ scene's terrain is georeferenced (a DEM with a coordinate system; ``docs/design.
 
     mission.plan    QGroundControl's plan (JSON, its published "Plan File Format"), only for a
                     flyable verdict: take-off, a speed item, the waypoints with a speed item
-                    wherever the flown speed changes, landing; as exclusion geofences the
+                    wherever the flown speed changes, and the end that was flown: a landing
+                    at a goal on the ground, a hold at a goal in the air; as exclusion geofences the
                     no-fly zones a fence without heights can state (``exports_geometry``).
                     Altitudes are relative to the home position, the ground under
                     the start (MAV_FRAME_GLOBAL_RELATIVE_ALT, frame 3)
@@ -46,7 +47,7 @@ from .pipeline import Outcome
 
 EXPORTS = ("mission.plan", "plan.kml", "flight.kml", "plan.geojson", "flight.geojson")
 # QGroundControl and MAVLink constants (MAV_CMD, MAV_FRAME, MAV_AUTOPILOT, MAV_TYPE)
-NAV_WAYPOINT, NAV_LAND, NAV_TAKEOFF, DO_CHANGE_SPEED = 16, 21, 22, 178
+NAV_WAYPOINT, NAV_LOITER_UNLIM, NAV_LAND, NAV_TAKEOFF, DO_CHANGE_SPEED = 16, 17, 21, 22, 178
 FRAME_GLOBAL, FRAME_MISSION, FRAME_RELATIVE = 0, 2, 3
 AUTOPILOT_PX4, TYPE_QUADROTOR = 12, 2
 SPEED_STEP_MPS = 1.0  # speed items are rounded to this, and written when the speed changes by it
@@ -151,6 +152,24 @@ def _item(seq, command, frame, params) -> dict:
     }
 
 
+def lands(scene) -> bool:
+    """Whether the flight ends with a landing leg: a goal lower than the minimum clearance
+    (``Mission.landing_m`` above it), as the simulator flies it; a goal in the air is held."""
+    m = scene.mission
+    return tuple(m.landing_m) != tuple(m.goal_m)
+
+
+def mission_end(scene) -> str:
+    """How mission.plan ends, for the ``exported`` line."""
+    m = scene.mission
+    if lands(scene):
+        return "ends landing at the goal (NAV_LAND), as flown"
+    return (
+        f"ends holding at the goal, {m.goal_agl_m:g} m above the ground (NAV_LOITER_UNLIM), "
+        "as flown; no landing was flown or checked"
+    )
+
+
 def mission_plan(o: Outcome) -> dict:
     """The QGroundControl plan of a flown outcome (see the module docstring)."""
     sc, m, t = o.scene, o.scene.mission, o.scene.terrain
@@ -174,7 +193,10 @@ def mission_plan(o: Outcome) -> dict:
         lon, lat, z = ll[k]
         add(NAV_WAYPOINT, FRAME_RELATIVE, [0, 0, 0, None, lat, lon, z - home_alt])
     ((glon, glat, gz),) = _lonlat(t, m.goal_m)
-    add(NAV_LAND, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - m.goal_agl_m - home_alt])
+    if lands(sc):  # the flight's landing leg, down to the ground under the goal
+        add(NAV_LAND, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - m.goal_agl_m - home_alt])
+    else:  # the flight ends hovering at the goal: hold there (radius 0, yaw unchanged)
+        add(NAV_LOITER_UNLIM, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - home_alt])
     cruise = m.cruise_speed_mps
     return {
         "fileType": "Plan",
