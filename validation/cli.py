@@ -212,9 +212,12 @@ def replan_run(args, scene, params, wind, limits, load, sensors, bars):
             flight_progress=bars.fly(), vehicle=load, sensors=sensors,
         )  # fmt: skip
     run_args = Namespace(**{**vars(args), "replay_dispersion": None})  # the run replayed
+    disperse = None  # without --dispersions: no dispersed flights, no dispersion_seed
+    if args.dispersions is not None:
+        disperse = lambda o, ds: dispersions.disperse(run_args, scene, o, ds)  # noqa: E731
     o = replanned(
         scene, args.algorithm, args.seed, params, wind, limits, replan=args.replan,
-        vehicle=load, sensors=sensors, disperse=lambda o, ds: dispersions.disperse(run_args, scene, o, ds),
+        vehicle=load, sensors=sensors, disperse=disperse,
         plan_progress=progress, flight_progress=bars.fly(),
     )  # fmt: skip
     return replay_chosen(args, scene, o, limits) if replay else o
@@ -252,9 +255,15 @@ def _command(argv: list[str]) -> int:
             sensors = scene_sensors(scene, args.sensors)
         except InputError as exc:
             raise UsageError(f"--sensors: {exc}") if args.sensors is not None else exc from None
-        if args.describe:
+        wind = parse_wind(args.wind) if args.wind else None
+        from flightsim.parts import scene_loadout
+        from flightsim.vehicles import check_loads
+
+        load = scene_loadout(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
+        check_loads(load.spec.name)
+        if args.describe:  # what the run would fly: the scene, --wind, --sensors, --vehicle
             if not args.quiet:
-                print(scene_summary(scene, sensors=sensors))
+                print(scene_summary(scene, wind, sensors))
             return EXIT_OK
         params = PlanParams(
             n_nodes=args.nodes,
@@ -264,10 +273,7 @@ def _command(argv: list[str]) -> int:
             constraints=args.constraints,
         )
         node_count(scene, params)  # too many nodes for the route: refused before anything is made
-        wind = parse_wind(args.wind) if args.wind else None
-        from flightsim.parts import scene_loadout
-        from flightsim.vehicles import check_loads
-
+        from .checks import FlyLimits
         from .dossier_provenance import command_line
         from .gates import (
             check_baseline,
@@ -277,10 +283,6 @@ def _command(argv: list[str]) -> int:
             load_baseline,
             load_gates,
         )
-
-        load = scene_loadout(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
-        check_loads(load.spec.name)
-        from .checks import FlyLimits
 
         gates = load_gates(args.gates) if args.gates else None
         own = FlyLimits.for_vehicle(load.spec)
@@ -310,8 +312,11 @@ def _command(argv: list[str]) -> int:
         if baseline is not None:
             gate_results += compare_baseline(report, baseline, tolerances)
         report["gates"] = [g.as_dict() for g in gate_results]
-        ok = outcome.verdict == "flyable" and all(g.passed for g in gate_results)
-        ok = ok and dispersions.dispersions_ok(outcome) and replan.ok(outcome)
+        # the nominal verdict and the gates decide; the dispersed flights are data a gate bounds,
+        # but one that raised in its worker fails the run (docs/design.md, "Dispersions")
+        gates_hold = all(g.passed for g in gate_results)
+        ok = outcome.verdict == "flyable" and gates_hold and dispersions.dispersions_ok(outcome)
+        notes = [replan.dispersed_note(outcome), dispersions.errors_note(outcome)]
         report["exit_code"] = EXIT_OK if ok else EXIT_FAIL
         # ------------------------------------------------------------ write, then move into place
         try:
@@ -361,7 +366,7 @@ def _command(argv: list[str]) -> int:
             if replan.words(outcome):
                 print("attempts")
                 print(replan.words(outcome))
-            print(verdict_line(outcome.verdict, outcome.checks, ok))
+            print(verdict_line(outcome.verdict, outcome.checks, gates_hold, notes))
             print(
                 f"wrote      {out / 'report.json'}"
                 + (

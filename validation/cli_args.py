@@ -204,8 +204,14 @@ def parse_wind(specs: list[str]):
             )
         return vals
 
+    given: set[str] = set()
     for spec in specs:
         key, _, val = spec.partition("=")
+        if key in ("steady", "turbulence") and key in given:  # two of them contradict
+            raise UsageError(
+                f"--wind {key}= given twice ({spec!r} after another); give one {key}= option"
+            )
+        given.add(key)
         if key == "calm" and not val:
             continue
         if key == "steady":

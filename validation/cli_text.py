@@ -4,6 +4,7 @@ weather and its navigation, the table of checks."""
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 # 16 compass points, clockwise from north
 COMPASS = (
@@ -352,15 +353,18 @@ def navigation_summary(profile: str, nav: dict | None) -> str:
     )
 
 
-def verdict_line(verdict: str, checks, gates_hold: bool = True) -> str:
-    """``verdict    UNFLYABLE: lost control in … (11 checks cut short by it)``."""
+def verdict_line(verdict: str, checks, gates_hold: bool = True, notes: Sequence[str] = ()) -> str:
+    """``verdict    UNFLYABLE: lost control in … (11 checks cut short by it)``; for a flyable
+    verdict, ``but a gate failed`` when one did, and ``notes`` (what its dispersed flights
+    say) after it."""
     line = f"verdict    {verdict.upper()}"
     cause = _cause(checks)
     if cause:
         cut = sum(_cut_short(c) for c in checks)
         line += f": {cause}" + (f"; {cut} check(s) cut short by it" if cut else "")
-    elif verdict == "flyable" and not gates_hold:
-        line += ", but a gate failed"
+    elif verdict == "flyable":
+        line += ", but a gate failed" if not gates_hold else ""
+        line += "".join(f"; {n}" for n in notes if n)
     return line
 
 

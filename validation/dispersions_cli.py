@@ -225,12 +225,19 @@ def dispersions_ok(o) -> bool:
     return o.robustness is None or o.robustness.errors == 0
 
 
+def errors_note(o) -> str:
+    """The verdict line's note of dispersed flights that raised in their worker, or ""."""
+    n = 0 if o.robustness is None else o.robustness.errors
+    return f"{n} dispersed flight(s) raised in their worker, which fails the run" if n else ""
+
+
 __all__ = [
     "add_arguments",
     "check_arguments",
     "default_out",
     "disperse",
     "dispersions_ok",
+    "errors_note",
     "gate_notes",
     "replay_command",
     "runner",

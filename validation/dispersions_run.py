@@ -129,12 +129,30 @@ def judged(o) -> dict[str, Any]:
     return {
         "flyable": o.verdict == "flyable",
         "failed": [c.id for c in o.checks if not c.passed],
+        "failed_checks": {c.id: failed_check(c, margins) for c in o.checks if not c.passed},
         "metrics": metrics,
         "margin": margins.get(check_id),
         "margins": sorted(margins.values()),
         "critical_check": check_id,
         "terminated": bool(fl.get("terminated")),
         "error": None,
+    }
+
+
+def _finite(v) -> float | None:
+    return float(v) if v is not None and np.isfinite(v) else None
+
+
+def failed_check(c, margins: dict) -> dict[str, Any]:
+    """A failed check of a dispersed flight as its row keeps it: value, limit, when, where
+    (ENU, m) and margin (``check_margins``; None for a check that says only yes or no)."""
+    where = None if c.where is None else [float(v) for v in c.where]
+    return {
+        "value": _finite(c.value),
+        "limit": _finite(c.limit),
+        "t_s": _finite(c.when),
+        "where_m": where,
+        "margin": margins.get(c.id),
     }
 
 

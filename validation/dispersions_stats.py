@@ -34,6 +34,7 @@ FLIGHT_ROW_KEYS = (
     "conditions",
     "flyable",
     "failed",
+    "failed_checks",
     "metrics",
     "margin",
     "critical_check",

@@ -91,13 +91,35 @@ def _entry(k, seed, o, setup, changes, failures) -> dict:
         if rb is None
         else {"n": rb["n"], "flyable": rb["flyable"], "failures": rb["failures"]},
         "failed": [c.id for c in o.checks if not c.passed],
-        "actionable": [f.as_dict() for f in failures],
+        "actionable": [_record(f, o) for f in failures],
         "flyable": flyable(o),
         "outcome": "",
         "limit": None,
         "chosen": False,
         "same_as": None,
     }
+
+
+def _record(f, o) -> dict:
+    """A failure's ``actionable`` record; one that only dispersed flights failed gives the
+    value, limit, time and place of the worst of them (the least margin; ``flight`` its index)."""
+    from .replan_changes import along_track
+
+    d = f.as_dict()
+    if f.source != "dispersions" or o.robustness is None:
+        return d
+    rows = [
+        (r["failed_checks"][f.check], r["index"])
+        for r in o.robustness.block["flights"]
+        if f.check in (r.get("failed_checks") or {})
+    ]
+    if not rows:
+        return d
+    worst, k = min(rows, key=lambda w: (np.inf if w[0]["margin"] is None else w[0]["margin"], w[1]))
+    where = worst["where_m"]
+    d.update({key: worst[key] for key in ("value", "limit", "t_s", "where_m")}, flight=k)
+    d["along_track_m"] = along_track(o.plan.curve, where) if where is not None else None
+    return d
 
 
 def _same_path(attempts: list[Attempt], p: Plan, setup) -> int | None:
@@ -273,13 +295,24 @@ def replay_chosen(args, scene, o, limits):
     return replace(r, seed=o.seed, dispersion=which, attempts=o.attempts)
 
 
-def ok(o) -> bool:
-    """The run's outcome is flyable (with its dispersed flights, when there were any)."""
-    return (
-        not o.attempts
-        or o.attempts[-1].entry["flyable"]
-        or any(a.entry["chosen"] and a.entry["flyable"] for a in o.attempts)
-    )
+def dispersed_note(o) -> str:
+    """Why the outcome is not flyable with its dispersed flights although its nominal flight
+    is, for the verdict line: ``1 of 6 dispersed flights failed mean_wind; out of attempts``
+    ("" when there is nothing to say). It does not set the exit status (docs/design.md,
+    "Dispersions"): the nominal verdict and the gates do."""
+    chosen = next((a.entry for a in o.attempts if a.entry["chosen"]), None)
+    if chosen is None or chosen["flyable"] or chosen["verdict"] != "flyable":
+        return ""
+    n = (chosen["robustness"] or {}).get("n")
+    parts = [
+        f"{f['count']} of {n} dispersed flight{'s' * (n != 1)} failed {f['check']}"
+        for f in chosen["actionable"]
+        if f["source"] == "dispersions"
+    ]
+    if not parts:
+        return ""
+    last = o.attempts[-1].entry["outcome"].split(":")[0]
+    return "; ".join(parts) + (f"; {last}" if last else "")
 
 
 def words(o) -> str:
