@@ -49,7 +49,15 @@ from .cli_args import (  # noqa: F401 (re-exported: other modules import them fr
     seed_arg,
     whole_arg,
 )
-from .cli_text import check_table, flight_summary, plan_summary, scene_summary, verdict_line
+from .cli_text import (
+    check_table,
+    flight_summary,
+    gusts_met,
+    late_gust_warning,
+    plan_summary,
+    scene_summary,
+    verdict_line,
+)
 from .files import check_name, check_output_file, check_output_folder, stage_name, staging
 from .process import (
     deferred_signals,
@@ -308,6 +316,11 @@ def _command(argv: list[str]) -> int:
         if filled_warning(report["scene"]["nodata_filled"]):
             print(f"validate: {filled_warning(report['scene']['nodata_filled'])}", file=sys.stderr)
         report["provenance"].update(command_line(argv))  # the arguments as given
+        ended = outcome.log.duration_s if outcome.log is not None else None
+        for g, met in zip(report["wind"]["gusts"], gusts_met(outcome.wind, ended), strict=True):
+            g["met"] = met  # the flight met it: it started before the flight ended
+        if late := late_gust_warning(outcome.wind, outcome.reference):
+            print(f"validate: {late}", file=sys.stderr)
         gate_results = evaluate_gates(report, gates) if gates else []
         if baseline is not None:
             gate_results += compare_baseline(report, baseline, tolerances)

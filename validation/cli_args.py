@@ -221,7 +221,8 @@ def parse_wind(specs: list[str]):
             v = nums(val, 1, 2, key)
             if v[0] != int(v[0]):
                 raise UsageError(f"--wind turbulence={val}: the severity is a whole number 0-7")
-            turb, w20 = int(v[0]), (v[1] if len(v) > 1 else 10.0)
+            turb = int(v[0])  # W20 10 m/s by default; none for severity 0 (no turbulence)
+            w20 = v[1] if len(v) > 1 else (10.0 if turb else 0.0)
         elif key == "gust":
             v = nums(val, 4, 7, key)
             d = (v[2], v[3], v[4] if len(v) > 4 else 0.0)

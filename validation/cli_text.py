@@ -82,9 +82,16 @@ def mean_wind_at_20ft(wind) -> float:
 
 def w20_warning(wind) -> str | None:
     """One line when the turbulence's W20 and the steady wind at 20 ft differ by more than a
-    factor of 1.5 (MIL-F-8785C's W20 is the mean wind at 20 ft), else None."""
+    factor of 1.5 (MIL-F-8785C's W20 is the mean wind at 20 ft), or when a W20 is given without
+    turbulence (severity 0 switches it off), else None."""
     if not wind.turbulence:
-        return None
+        w20 = float(wind.turbulence_wind_mps)
+        if w20 <= 0.0:
+            return None
+        return (
+            f"turbulence_wind {_n(w20)} m/s without turbulence: no turbulence is flown "
+            "(turn it on with turbulence = 1 to 7 in [wind], or --wind turbulence=SEV,W20)"
+        )
     w20, mean = float(wind.turbulence_wind_mps), mean_wind_at_20ft(wind)
     if max(w20, mean) <= 1.5 * min(w20, mean):
         return None
@@ -154,12 +161,13 @@ def _moving(east: float, north: float, up: float) -> str:
     return "upward" if up > 0 else "downward"
 
 
-def describe_wind(wind, height_agl_m: float | None = None) -> str:
+def describe_wind(wind, height_agl_m: float | None = None, ended_s: float | None = None) -> str:
     """The weather in words: ``12 m/s from the west, moderate turbulence (W20 15.4 m/s at 20 ft,
     σ_w 1.5 m/s; Milspec 4 only turns it on), gust 6 m/s from the north at 60 s``, or ``calm``;
     with ``height_agl_m`` (the flight's mean height above ground) also σ_u = σ_v there.
     Directions are where the wind blows from (the meteorological convention), to 16 compass
-    points. The turbulence is named by its W20 (:func:`turbulence_category`), not the severity."""
+    points. The turbulence is named by its W20 (:func:`turbulence_category`), not the severity.
+    With ``ended_s`` (when the flight ended) each gust says whether the flight met it."""
     east, north, up = wind.steady_mps
     horizontal = math.hypot(east, north)
     parts = []
@@ -173,13 +181,43 @@ def describe_wind(wind, height_agl_m: float | None = None) -> str:
             f"{_turbulence_words(fig)} (W20 {_n(fig['w20_mps'])} m/s at 20 ft, {_sigmas(fig)}; "
             f"Milspec {wind.turbulence} only turns it on)"
         )
-    for g in wind.gusts:
-        parts.append(f"gust {_n(g.magnitude_mps)} m/s {_moving(*g.direction)} at {_n(g.start_s)} s")
+    for g, met in zip(wind.gusts, gusts_met(wind, ended_s), strict=True):
+        parts.append(
+            f"gust {_n(g.magnitude_mps)} m/s {_moving(*g.direction)} at {_n(g.start_s)} s"
+            + (
+                ""
+                if ended_s is None
+                else " (met)"
+                if met
+                else f" (not met: the flight ended at {ended_s:.1f} s)"
+            )
+        )
     if not parts:
         return "calm"
     if not (round(horizontal, 1) or round(up, 1)):
         parts.insert(0, "no steady wind")
     return ", ".join(parts)
+
+
+def gusts_met(wind, ended_s: float | None) -> list[bool]:
+    """Whether the flight, which ended at ``ended_s`` (None: not flown), met each gust: the gust
+    started before it ended."""
+    return [ended_s is not None and g.start_s < ended_s for g in wind.gusts]
+
+
+def late_gust_warning(wind, reference) -> str | None:
+    """One line when a gust starts after the flown reference ends (the flight cannot meet it),
+    else None; ``reference``: the timed reference (None: not flown)."""
+    if reference is None or not len(reference.t):
+        return None
+    end = float(reference.t[-1])
+    late = [f"{_n(g.start_s)} s" for g in wind.gusts if g.start_s >= end]
+    if not late:
+        return None
+    return (
+        f"warning: {len(late)} gust(s) start after the planned flight ends at {end:.1f} s "
+        f"(at {', '.join(late)}): the flight does not meet them; give a start before {end:.0f} s"
+    )
 
 
 def weather_phrase(wind) -> str:
@@ -321,7 +359,8 @@ def flight_summary(log, wind, checks=()) -> str:
     height = flight_height_agl(log)
     return (
         f"flight     {ending}; {log.duration_s:.1f} s flown in "
-        f"{log.wall_time_s:.1f} s ({factor:.0f}× real time), wind: {describe_wind(wind, height)}\n"
+        f"{log.wall_time_s:.1f} s ({factor:.0f}× real time), "
+        f"wind: {describe_wind(wind, height, log.duration_s)}\n"
         + navigation_summary(log.sensors, log.nav_summary())
     )
 
