@@ -45,7 +45,9 @@ from .cli_args import (  # noqa: F401 (re-exported: other modules import them fr
     Parser,
     UsageError,
     _parser,
+    check_gate_limits,
     parse_wind,
+    scene_vehicle,
     seed_arg,
     whole_arg,
 )
@@ -264,10 +266,9 @@ def _command(argv: list[str]) -> int:
         except InputError as exc:
             raise UsageError(f"--sensors: {exc}") if args.sensors is not None else exc from None
         wind = parse_wind(args.wind) if args.wind else None
-        from flightsim.parts import scene_loadout
         from flightsim.vehicles import check_loads
 
-        load = scene_loadout(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
+        load = scene_vehicle(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
         check_loads(load.spec.name)
         if args.describe:  # what the run would fly: the scene, --wind, --sensors, --vehicle
             if not args.quiet:
@@ -295,6 +296,8 @@ def _command(argv: list[str]) -> int:
         gates = load_gates(args.gates) if args.gates else None
         own = FlyLimits.for_vehicle(load.spec)
         limits = gates.fly_limits(own) if gates else own
+        if gates:  # [limits] that contradict the scene: refused
+            check_gate_limits(args.gates, gates, limits, scene)
         require_charge(load, limits)  # a take-off charge at or below the reserve: refused
         require_cruise(scene, load)  # a cruise above the vehicle's top speed: refused
         base_probe = {"scene": {"name": scene.name}}

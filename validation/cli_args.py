@@ -243,3 +243,54 @@ def parse_wind(specs: list[str]):
         return Wind(steady, turb, w20, tuple(gusts))
     except InputError as exc:  # a number out of its range (psoba.scene.RANGES)
         raise UsageError(f"--wind: {exc}") from None
+
+
+def check_gate_limits(file: str, gates, limits, scene) -> None:
+    """A gates file's ``[limits]`` that contradict the scene, refused before planning (an
+    InputError): a ceiling of 0, or a minimum clearance at or above the ceiling (no flight can
+    pass both)."""
+    given = gates.limits
+    ceiling = scene.airspace.ceiling_agl_m if limits.ceiling_agl_m is None else limits.ceiling_agl_m
+    clearance = (
+        scene.airspace.min_clearance_m if limits.min_clearance_m is None else limits.min_clearance_m
+    )
+    if "ceiling_agl_m" in given and not ceiling > 0:
+        raise InputError(
+            f"{file}: [limits] ceiling_agl_m = {ceiling:g}: no flight is below it; give a ceiling "
+            "above the minimum clearance (a scene's is from above 0 to 10000 m)"
+        )
+    if clearance >= ceiling:
+        which = [k for k in ("min_clearance_m", "ceiling_agl_m") if k in given]
+        raise InputError(
+            f"{file}: [limits] {' and '.join(which)}: a minimum clearance of {clearance:g} m at or "
+            f"above the ceiling of {ceiling:g} m above ground leaves no height to fly at; give a "
+            "clearance below the ceiling"
+        )
+
+
+def scene_vehicle(scene, name: str | None = None):
+    """``flightsim.parts.scene_loadout(scene, name)``, with a scene file's ``[vehicle]``
+    payload beyond what its model carries refused naming the file, the key and the fix (an
+    InputError; the scene loader checks the rest of the table)."""
+    from flightsim.parts import DEFAULT_VEHICLE, scene_loadout
+    from flightsim.vehicles import vehicle_spec
+
+    try:
+        return scene_loadout(scene, name)
+    except InputError as exc:
+        choice = getattr(scene, "vehicle", None)
+        if choice is None or not str(exc).startswith("vehicle payload_kg"):
+            raise
+        spec = vehicle_spec(choice.model or DEFAULT_VEHICLE)
+        top = spec.max_payload_kg
+        carries = (
+            f"{spec.name} carries no payload (its MTOW is its mass, {spec.mtow_kg:g} kg); give "
+            "payload_kg = 0"
+            if top <= 0
+            else f"{spec.name} carries at most {top:g} kg (MTOW {spec.mtow_kg:g} kg, "
+            f"{spec.mass_kg:g} kg empty); give payload_kg from 0 to {top:g}"
+        )
+        raise InputError(
+            f"{scene.path or scene.name}: vehicle.payload_kg: {choice.payload_kg!r} kg is too "
+            f"much: {carries} in [vehicle], or a larger model"
+        ) from None

@@ -304,11 +304,22 @@ def scene_summary(scene, wind=None, sensors=None) -> str:
         f"warning    {thin_warning(scene)}" if thin_warning(scene) else None,
         f"sensors    {describe_sensors(scene, sensors)}" if sensors is not None else None,
         f"direct     {_fmt_km(line.length_m)} straight line ({_fmt_km(line.horizontal_m)} horizontal, {line.climb_m:+.1f} m): "
-        f"{100 * line.under_terrain_frac:.0f} % of it under the terrain (up to {line.max_depth_m:.1f} m deep), "
+        f"{_share(line.under_terrain_frac)} of it under the terrain (up to {line.max_depth_m:.1f} m deep), "
         f"{line.in_buildings_m:.1f} m through buildings, {line.in_no_fly_m:.1f} m through no-fly zones, "
         f"{line.in_threats_m:.1f} m inside threat radii",
     ]
     return "\n".join(r for r in rows if r is not None)
+
+
+def _share(frac: float) -> str:
+    """A fraction as a whole percentage, ``< 1 %`` above 0 and below 1 %, ``> 99 %`` above
+    99 % and below 100 % (none rounds to a 0 or 100 it is not)."""
+    pct = 100.0 * frac
+    if 0.0 < pct < 1.0:
+        return "< 1 %"
+    if 99.0 < pct < 100.0:
+        return "> 99 %"
+    return f"{pct:.0f} %"
 
 
 def plan_summary(p) -> str:

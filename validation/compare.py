@@ -350,7 +350,9 @@ def compare_main(argv: list[str]) -> int:
         rec = Path(args.out) if args.out else Path("runs") / f"compare-{A.label}-vs-{B.label}.rrd"
         if rec.resolve() in {A.path.resolve() / "report.json", B.path.resolve() / "report.json"}:
             raise InputError(f"--out {rec} is one of the reports compared; give another file")
-        check_output_file(rec, "--out")  # fmt: skip
+        if rec.suffix != ".rrd" and not rec.is_dir():  # not a recording: never overwritten with one
+            raise InputError(f"--out {rec}: the joint Rerun recording; give a file ending in .rrd")
+        check_output_file(rec, "--out", example=f"compare-{A.label}-vs-{B.label}.rrd")
     ok = not any(r.failed for r in rows)
     lines = []
     if not same_scene(A, B):

@@ -173,7 +173,9 @@ def check_output_folder(
                 )
 
 
-def check_output_file(path: Path, flag: str, taken: dict[Path, str] | None = None) -> None:
+def check_output_file(
+    path: Path, flag: str, taken: dict[Path, str] | None = None, example: str = "junit.xml"
+) -> None:
     """Raise InputError unless the file ``path`` can be written (under a temporary name beside
     it first): within the file system's limits, not a folder, its folder writable or possible
     to make, and not one of the command's other outputs (``taken``: path → what it is)."""
@@ -182,7 +184,7 @@ def check_output_file(path: Path, flag: str, taken: dict[Path, str] | None = Non
         _fits([path, path.with_name(f".{path.name}.{os.getpid()}.part")], flag, given)
         if os.path.basename(given) in ("", ".", "..") or path.is_dir():
             raise InputError(
-                f"{flag} {given} is a folder; give the path of a file, like {path / 'junit.xml'}"
+                f"{flag} {given} is a folder; give the path of a file, like {path / example}"
             )
         _creatable_folder(path.parent, flag, given)
         for other, what in (taken or {}).items():
