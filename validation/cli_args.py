@@ -111,7 +111,7 @@ def _parser() -> argparse.ArgumentParser:
         "--wind",
         action="append",
         metavar="SPEC",
-        help="weather instead of the scene's, repeatable: calm | steady=E,N[,U] (m/s) | turbulence=SEV[,W20] "
+        help="weather instead of the scene's, repeatable (steady= and turbulence= once each): calm | steady=E,N[,U] (m/s) | turbulence=SEV[,W20] "
         "(0 none, 1-7 on; W20 the wind at 20 ft in m/s, which sets sigma_w = 0.1 W20) | gust=START,MAG,E,N[,U[,RISE,HOLD]] (s, m/s, direction, s)",
     )
     p.add_argument(
@@ -167,7 +167,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     add_replan(p)
     p.add_argument(
-        "--describe", action="store_true", help="only describe the scene; plan and fly nothing"
+        "--describe",
+        action="store_true",
+        help="only describe the scene, with the --wind and --sensors given (a bad --wind or --vehicle refused as in a run); plan and fly nothing",
     )
     p.add_argument("--quiet", action="store_true", help="print nothing but errors")
     dispersions.add_arguments(p)  # --dispersions, --replay-dispersion, --workers, --scheduler
