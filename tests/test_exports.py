@@ -108,10 +108,10 @@ def test_mission_plan_round_trips(real_dem):
     assert shapely.Polygon(ring).symmetric_difference(shapely.Polygon(tfr.vertices)).area < 1.0
 
 
-def test_mission_plan_lands_only_at_a_goal_on_the_ground(real_dem, capsys):
+def test_mission_plan_lands_only_at_a_goal_on_the_ground(real_dem):
     from dataclasses import replace
 
-    _, d, o = real_dem
+    *_, o = real_dem
     m = o.scene.mission
     ground = m.goal_m[2] - m.goal_agl_m
     # the same goal on the ground: the flight descends from landing_m to it, and so does the mission
