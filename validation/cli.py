@@ -45,11 +45,21 @@ from .cli_args import (  # noqa: F401 (re-exported: other modules import them fr
     Parser,
     UsageError,
     _parser,
+    check_gate_limits,
     parse_wind,
+    scene_vehicle,
     seed_arg,
     whole_arg,
 )
-from .cli_text import check_table, flight_summary, plan_summary, scene_summary, verdict_line
+from .cli_text import (
+    check_table,
+    flight_summary,
+    gusts_met,
+    late_gust_warning,
+    plan_summary,
+    scene_summary,
+    verdict_line,
+)
 from .files import check_name, check_output_file, check_output_folder, stage_name, staging
 from .process import (
     deferred_signals,
@@ -212,9 +222,12 @@ def replan_run(args, scene, params, wind, limits, load, sensors, bars):
             flight_progress=bars.fly(), vehicle=load, sensors=sensors,
         )  # fmt: skip
     run_args = Namespace(**{**vars(args), "replay_dispersion": None})  # the run replayed
+    disperse = None  # without --dispersions: no dispersed flights, no dispersion_seed
+    if args.dispersions is not None:
+        disperse = lambda o, ds: dispersions.disperse(run_args, scene, o, ds)  # noqa: E731
     o = replanned(
         scene, args.algorithm, args.seed, params, wind, limits, replan=args.replan,
-        vehicle=load, sensors=sensors, disperse=lambda o, ds: dispersions.disperse(run_args, scene, o, ds),
+        vehicle=load, sensors=sensors, disperse=disperse,
         plan_progress=progress, flight_progress=bars.fly(),
     )  # fmt: skip
     return replay_chosen(args, scene, o, limits) if replay else o
@@ -252,9 +265,14 @@ def _command(argv: list[str]) -> int:
             sensors = scene_sensors(scene, args.sensors)
         except InputError as exc:
             raise UsageError(f"--sensors: {exc}") if args.sensors is not None else exc from None
-        if args.describe:
+        wind = parse_wind(args.wind) if args.wind else None
+        from flightsim.vehicles import check_loads
+
+        load = scene_vehicle(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
+        check_loads(load.spec.name)
+        if args.describe:  # what the run would fly: the scene, --wind, --sensors, --vehicle
             if not args.quiet:
-                print(scene_summary(scene, sensors=sensors))
+                print(scene_summary(scene, wind, sensors))
             return EXIT_OK
         params = PlanParams(
             n_nodes=args.nodes,
@@ -264,10 +282,7 @@ def _command(argv: list[str]) -> int:
             constraints=args.constraints,
         )
         node_count(scene, params)  # too many nodes for the route: refused before anything is made
-        wind = parse_wind(args.wind) if args.wind else None
-        from flightsim.parts import scene_loadout
-        from flightsim.vehicles import check_loads
-
+        from .checks import FlyLimits
         from .dossier_provenance import command_line
         from .gates import (
             check_baseline,
@@ -278,13 +293,11 @@ def _command(argv: list[str]) -> int:
             load_gates,
         )
 
-        load = scene_loadout(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
-        check_loads(load.spec.name)
-        from .checks import FlyLimits
-
         gates = load_gates(args.gates) if args.gates else None
         own = FlyLimits.for_vehicle(load.spec)
         limits = gates.fly_limits(own) if gates else own
+        if gates:  # [limits] that contradict the scene: refused
+            check_gate_limits(args.gates, gates, limits, scene)
         require_charge(load, limits)  # a take-off charge at or below the reserve: refused
         require_cruise(scene, load)  # a cruise above the vehicle's top speed: refused
         base_probe = {"scene": {"name": scene.name}}
@@ -306,12 +319,20 @@ def _command(argv: list[str]) -> int:
         if filled_warning(report["scene"]["nodata_filled"]):
             print(f"validate: {filled_warning(report['scene']['nodata_filled'])}", file=sys.stderr)
         report["provenance"].update(command_line(argv))  # the arguments as given
+        ended = outcome.log.duration_s if outcome.log is not None else None
+        for g, met in zip(report["wind"]["gusts"], gusts_met(outcome.wind, ended), strict=True):
+            g["met"] = met  # the flight met it: it started before the flight ended
+        if late := late_gust_warning(outcome.wind, outcome.reference):
+            print(f"validate: {late}", file=sys.stderr)
         gate_results = evaluate_gates(report, gates) if gates else []
         if baseline is not None:
             gate_results += compare_baseline(report, baseline, tolerances)
         report["gates"] = [g.as_dict() for g in gate_results]
-        ok = outcome.verdict == "flyable" and all(g.passed for g in gate_results)
-        ok = ok and dispersions.dispersions_ok(outcome) and replan.ok(outcome)
+        # the nominal verdict and the gates decide; the dispersed flights are data a gate bounds,
+        # but one that raised in its worker fails the run (docs/design.md, "Dispersions")
+        gates_hold = all(g.passed for g in gate_results)
+        ok = outcome.verdict == "flyable" and gates_hold and dispersions.dispersions_ok(outcome)
+        notes = [replan.dispersed_note(outcome), dispersions.errors_note(outcome)]
         report["exit_code"] = EXIT_OK if ok else EXIT_FAIL
         # ------------------------------------------------------------ write, then move into place
         try:
@@ -320,7 +341,7 @@ def _command(argv: list[str]) -> int:
 
                 staged.append(write_recording(stage / f"{scene.name}.rrd", outcome))
             from .dossier import run_files
-            from .exports import export_note, write_exports
+            from .exports import export_note, mission_end, write_exports
 
             exported = write_exports(stage, outcome)  # a georeferenced scene's mission and maps
             staged += exported
@@ -361,7 +382,7 @@ def _command(argv: list[str]) -> int:
             if replan.words(outcome):
                 print("attempts")
                 print(replan.words(outcome))
-            print(verdict_line(outcome.verdict, outcome.checks, ok))
+            print(verdict_line(outcome.verdict, outcome.checks, gates_hold, notes))
             print(
                 f"wrote      {out / 'report.json'}"
                 + (
@@ -371,7 +392,9 @@ def _command(argv: list[str]) -> int:
                 )
             )
             if exported:
-                print(f"exported   {', '.join(f.name for f in exported)} in {out}")
+                end = next((f"; mission.plan {mission_end(scene)}" for f in exported
+                            if f.name == "mission.plan"), "")  # fmt: skip
+                print(f"exported   {', '.join(f.name for f in exported)} in {out}{end}")
                 if note := export_note(outcome):
                     print(f"           {note}")
             if args.dossier:
