@@ -57,6 +57,7 @@ from .process import (
     interrupt_status,
     interrupt_words,
     raise_if_signalled,
+    run_command,
     signals_raise,
 )
 
@@ -395,7 +396,7 @@ def _command(argv: list[str]) -> int:
 
 
 def main_entry() -> None:
-    sys.exit(main())
+    run_command(main)  # sys.exit(main()); a second signal after a first cannot kill it on the way
 
 
 if __name__ == "__main__":

@@ -228,19 +228,28 @@ def stale_stages(out: Path) -> list[Path]:
 
 def staging(out: Path) -> Path:
     """A hidden staging folder ``out/.validate-<pid>`` (created empty, checked writable); stale
-    staging folders of processes that are gone are removed on the way."""
+    staging folders of processes that are gone are removed on the way. Interrupted on the way
+    (a signal), it removes the folder it made: the caller never got its name to remove it."""
+    stage = out / stage_name()
+    made = False
     try:
         out.mkdir(parents=True, exist_ok=True)
         for old in stale_stages(out):
             shutil.rmtree(old, ignore_errors=True)
-        stage = out / stage_name()
         if stage.exists():  # a process of the same number that is gone left it
             shutil.rmtree(stage)
+        made = True
         stage.mkdir()
         (stage / ".probe").write_text("")
         (stage / ".probe").unlink()
     except OSError as exc:
+        if made:
+            shutil.rmtree(stage, ignore_errors=True)
         raise InputError(
             f"output folder {out} is not writable ({exc.strerror}); give another --out"
         ) from None
+    except BaseException:  # Ctrl-C, SIGTERM, SIGHUP (validation.process)
+        if made:
+            shutil.rmtree(stage, ignore_errors=True)
+        raise
     return stage

@@ -9,6 +9,9 @@ Signals
     :func:`deferred_signals` holds them back while outputs are moved into place, so that a run
     is either wholly in place or not at all. A signal whose exception was lost (raised inside a
     finaliser, which Python only prints) is still noted: :func:`raise_if_signalled` raises it.
+    Only the first signal raises: any that follow it (Ctrl-C pressed twice, a CI runner that
+    signals the process group and then the process) are noted and nothing more, so that the
+    clean-up after the first runs to its end and the command exits 128 + the first's number.
 
 Streams
     Standard output is the summary for people; the run's results are its files and exit status.
@@ -28,7 +31,8 @@ import signal
 import sys
 import threading
 import unicodedata
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
+from typing import NoReturn
 
 HANDLED = tuple(
     getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
@@ -61,7 +65,29 @@ def _in_main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-_received: list[int] = []  # the signals raise_on_signal's handler was called for, this command
+_received: list[int] = []  # the signals signals_raise's handler was called for, this command
+_raising: list[bool] = []  # inside signals_raise (its handler installed)
+_process: list[bool] = []  # the command is the process's (run_command): exiting after a signal
+
+
+def run_command(main: Callable[[], int]) -> NoReturn:
+    """Exit the process with ``main()``'s status. A command stopped by a signal exits 128 + its
+    number: once the command has handled a first signal, any that follow, until the process
+    has exited, are ignored (not the system's default action, which would kill it on the way
+    out, nor Python's, whose ``KeyboardInterrupt`` would be a traceback)."""
+    _process.append(True)
+    sys.exit(main())
+
+
+def note_signal(signum: int) -> bool:
+    """Note a signal that came; True if it is to be raised: the first of the command's, or any
+    outside :func:`signals_raise`. One that follows a first is noted only: the first's
+    clean-up is under way."""
+    if not _raising:
+        return True
+    first = not _received
+    _received.append(int(signum))
+    return first
 
 
 def raise_if_signalled() -> None:
@@ -74,16 +100,17 @@ def raise_if_signalled() -> None:
 @contextlib.contextmanager
 def signals_raise() -> Iterator[None]:
     """While inside, SIGINT, SIGTERM and SIGHUP raise :class:`Interrupted`; restored after.
-    Each is also noted, for :func:`raise_if_signalled`."""
+    Each is also noted, for :func:`raise_if_signalled`; only the first raises (:func:`note_signal`)."""
     if not _in_main_thread():
         yield
         return
 
     def handler(signum, frame):
-        _received.append(signum)
-        raise Interrupted(signum)
+        if note_signal(signum):
+            raise Interrupted(signum)
 
     _received.clear()
+    _raising.append(True)
     previous = {}
     try:
         for s in HANDLED:
@@ -94,9 +121,14 @@ def signals_raise() -> Iterator[None]:
             signal.signal(s, handler)
         yield
     finally:
+        stopping = _process and len(_raising) == 1 and _received  # the process exits now
         for s, old in previous.items():
-            signal.signal(s, old if old is not None else signal.SIG_DFL)
-        _received.clear()
+            signal.signal(
+                s, signal.SIG_IGN if stopping else old if old is not None else signal.SIG_DFL
+            )
+        _raising.pop()
+        if not _raising:
+            _received.clear()
 
 
 @contextlib.contextmanager
@@ -107,7 +139,8 @@ def deferred_signals() -> Iterator[None]:
     A signal whose handler is Python's (:func:`signals_raise`'s) is only noted inside: the
     handler runs in place of it, also for a signal that had already reached the process and
     whose handler was about to run. Those left to the system's default action are blocked
-    (``pthread_sigmask``) and act on leaving."""
+    (``pthread_sigmask``) and act on leaving. A signal that follows an earlier one of the
+    command (whose clean-up this is) is noted, not raised."""
     if not _in_main_thread():
         yield
         return
@@ -129,8 +162,7 @@ def deferred_signals() -> Iterator[None]:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         for s, old in previous.items():
             signal.signal(s, old)
-        _received.extend(got[:1])
-    if got:
+    if got and note_signal(got[0]):  # one that follows an earlier signal is only noted
         raise Interrupted(got[0])
 
 

@@ -3,7 +3,8 @@
 While a process pool forks its workers (a local ``ProcessPoolExecutor`` forks them all on the
 first submit), a Python signal handler that raises could run inside the fork's own hooks
 (``os.register_at_fork``: logging's lock), which swallow exceptions: Ctrl-C would be lost and the
-command would go on. :func:`signals_noted` notes a signal there and raises it on leaving.
+command would go on. :func:`signals_noted` notes a signal there and raises it on leaving (unless
+an earlier signal of the command is being handled: validation.process.note_signal).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import threading
 def signals_noted():
     """While a pool forks its workers, a signal is noted and raised on leaving: raised at once,
     it could land in the fork's hooks, which swallow exceptions, and be lost."""
-    from ..process import HANDLED, Interrupted
+    from ..process import HANDLED, Interrupted, note_signal
 
     got: list[int] = []
     main = threading.current_thread() is threading.main_thread()
@@ -30,5 +31,5 @@ def signals_noted():
     finally:
         for s, old in previous.items():
             signal.signal(s, old)
-    if got:
+    if got and note_signal(got[0]):  # one that follows an earlier signal is only noted
         raise Interrupted(got[0])
