@@ -1,5 +1,6 @@
 """Campaigns: seeded and paired, local pool and Dask, failures recorded, gates, bad input."""
 
+import csv
 import json
 import math
 import subprocess
@@ -170,6 +171,9 @@ def test_plan_and_fly_campaign_judges_every_feasible_plan(tmp_path, capsys):
         '[campaign]\n"psoba.flyable_rate" = { min = 1.01 }\n"*.failure_rate" = { max = 0.0 }\n'
     )
     out = tmp_path / "c"
+    out.mkdir()  # an earlier interrupted campaign's files, and an earlier recording
+    for name in ("campaign.partial.json", "campaign.partial.csv", "campaign.rrd"):
+        (out / name).write_text("earlier\n")
     code = cli.main(
         [
             "campaign",
@@ -212,6 +216,16 @@ def test_plan_and_fly_campaign_judges_every_feasible_plan(tmp_path, capsys):
     assert not bound["passed"] and bound["value"] == pytest.approx(s["flyable_rate"])
     assert all(g["passed"] for g in data["gates"] if "failure_rate" in g["name"])
     assert "FAIL gate psoba.flyable_rate" in capsys.readouterr().out
+    left = {"campaign.partial.json", "campaign.partial.csv", "campaign.rrd"} & {
+        p.name for p in out.iterdir()
+    }
+    assert not left, "an earlier campaign's files are left beside this one"
+    with open(out / "campaign.csv", newline="") as f:  # the chosen plan's figures per row too
+        table = list(csv.DictReader(f))
+    chosen = ("chosen_cost", "chosen_length_m", "plan_time_total_s", "nfev_total")
+    for r, t in zip(rows, table, strict=True):
+        for k in chosen:
+            assert float(t[k]) == pytest.approx(r[k]), k
 
 
 def test_a_failing_run_is_recorded_and_the_campaign_goes_on():
@@ -400,3 +414,61 @@ def test_ctrl_c_keeps_the_finished_rows_as_partial_files(tmp_path, monkeypatch, 
             ).tasks()[0]
         )["cost"]
     )
+
+
+class _InterruptedPool:
+    """Finishes the runs below ``finish``; Ctrl-C comes while the next one is waited for."""
+
+    def __init__(self, finish: int) -> None:
+        self.finish = finish
+
+    def __call__(self, workers, scheduler):
+        from concurrent.futures import Executor, Future
+
+        finish = self.finish
+
+        class Pool(Executor):
+            def submit(self, fn, task):
+                f = Future()
+                if task["run"] >= finish:
+                    f.set_exception(KeyboardInterrupt())
+                else:
+                    f.set_result(fn(task))
+                return f
+
+        return Pool(), lambda: None
+
+
+def test_an_interrupted_campaign_is_no_baseline_and_compare_counts_its_runs(
+    tmp_path, monkeypatch, capsys
+):
+    from validation import campaign
+
+    base = ["campaign", "--scene", "paper", "--algorithms", "ba", "--runs", "3", "--no-fly"]
+    base += ["--quiet", "--workers", "1", *SMALL]
+    done, part = tmp_path / "done", tmp_path / "part"
+    assert cli.main([*base, "--out", str(done)]) == 0
+    with monkeypatch.context() as m:
+        m.setattr(campaign, "make_executor", _InterruptedPool(1))
+        assert cli.main([*base, "--out", str(part)]) == 130
+    partial = part / "campaign.partial.json"
+    assert json.loads(partial.read_text())["interrupted"] is True
+    capsys.readouterr()
+    gates = tmp_path / "g.toml"
+    gates.write_text('[baseline]\n"*.mean_cost" = { rel = 10 }\n')
+    code = cli.main([*base, "--out", str(tmp_path / "new"), "--gates", str(gates),
+                     "--baseline", str(partial)])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and str(partial) in err and "interrupted" in err, err
+    assert "2 of its 3 runs not finished" in err
+    assert not (tmp_path / "new").exists()
+    for a, b in ((done, partial), (done, part)):  # the file, or the folder that holds it
+        code = cli.main(["compare", str(a), str(b), "--gates", str(gates)])
+        out, err = capsys.readouterr()
+        assert err.count("\n") == 1 and "B (" in err and "interrupted campaign" in err, err
+        assert "1 of its 3 runs finished" in err
+        (line,) = [x.strip() for x in out.splitlines() if "runs not finished" in x]
+        assert line.split()[3:5] == ["0", "2"] and "WORSE" in line, line
+        assert code == 1  # more runs not finished in B than in A
+    code = cli.main(["compare", str(partial), str(done)])
+    assert code == 0 and "A (" in capsys.readouterr().err  # fewer in B: better, said

@@ -214,3 +214,23 @@ def test_a_report_whose_checks_are_not_checks_is_one_line(runs, tmp_path, capsys
     code, out, err = compare([a, runs["s2"], "--no-recording"], capsys)
     assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
     assert '"checks" is' in err and "not a list of checks" in err
+
+
+@pytest.mark.parametrize("case", ["folder", "not .rrd", "not a recording"])
+def test_out_is_a_recording_and_no_other_file_is_overwritten(runs, tmp_path, capsys, case):
+    target = {
+        "folder": tmp_path / "d",
+        "not .rrd": tmp_path / "notes.txt",
+        "not a recording": tmp_path / "old.rrd",
+    }[case]
+    if case == "folder":
+        target.mkdir()
+    else:
+        target.write_text("someone's file\n")
+    code, out, err = compare([runs["s1"], runs["s2"], "--out", target], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
+    assert str(target) in err
+    if case == "folder":
+        assert "junit" not in err and str(target / "compare.rrd") in err
+    else:
+        assert target.read_text() == "someone's file\n"

@@ -7,6 +7,8 @@
 Exit status as for ``validate``: 0 every run finished and every gate holds, 1 a run failed or a
 gate did, 2 bad input, 128 + the signal when stopped by Ctrl-C (130), SIGTERM (143) or SIGHUP
 (129): the worker processes are stopped and the finished rows are kept as campaign.partial.*.
+A complete campaign removes an earlier one's files it does not write itself (campaign.partial.*,
+campaign.rrd); an interrupted one leaves the earlier complete campaign beside its partial files.
 The outputs are checked writable before any run starts; ``--workers`` is capped at the number of
 runs.
 """
@@ -160,6 +162,14 @@ def campaign_outputs(scene_name: str) -> tuple[list[str], list[str]]:
     return names, [f"{stage}/{n}" for n in (*names, "progress", ".progress")]
 
 
+def stale_files(scene_name: str, written: list[Path]) -> list[str]:
+    """The campaign files a complete campaign that wrote ``written`` removes from its folder: an
+    earlier campaign's it did not write (an interrupted one's campaign.partial.json and .csv, a
+    campaign.rrd when this one records none)."""
+    names = {f.name for f in written}
+    return [n for n in campaign_outputs(scene_name)[0] if n not in names]
+
+
 def _workers(args, tasks: int) -> int:
     """The local worker count: --workers (default one per core), at most one per run; a count
     above the cores is said in one line on stderr."""
@@ -265,6 +275,9 @@ def campaign_main(argv: list[str]) -> int:
             with deferred_signals():
                 for f in staged:  # campaign.json first: the moves are quick and not interrupted
                     os.replace(f, out / f.name)
+                if not result.interrupted:  # an earlier campaign's files left beside it go
+                    for name in stale_files(scene.name, staged):
+                        (out / name).unlink(missing_ok=True)
         except OSError as exc:
             raise InputError(
                 f"the campaign's outputs could not be written ({exc.strerror or exc}: "

@@ -5,7 +5,7 @@
     validate compare runs/campaign-paper-1 runs/campaign-paper-2 --gates campaign_gates.toml
 
 A and B are run folders (``report.json`` with its ``flight.npz``), report files, or two campaign
-folders (``campaign.json``). Printed first: the settings that differ (scene file and DEM SHA-256,
+folders (``campaign.json``, or an interrupted one's ``campaign.partial.json``). Printed first: the settings that differ (scene file and DEM SHA-256,
 the GIS files', vehicle, sensors, wind and weather, seeds, planner, gains, limits, package
 versions, the command); then every metric and every check: A, B, B − A and whether B moved
 beyond its tolerance. A is the reference: the tolerances are those of ``--gates`` (its
@@ -19,7 +19,8 @@ For two runs it writes one Rerun recording (``--out``, default
 
 Exit status: 0 nothing moved beyond its tolerance; 1 something did; 2 bad input (not a run or a
 campaign folder, A and B of different kinds, a bad gates file). Runs of different scenes are
-compared all the same, and said so loudly (stderr and the table's first line).
+compared all the same, and said so loudly (stderr and the table's first line); so is an
+interrupted campaign, whose runs not finished are counted (``runs not finished``: more in B fails).
 """
 
 from __future__ import annotations
@@ -86,6 +87,8 @@ def load_side(text: str) -> Side:
             p = p / "report.json"
         elif (p / "campaign.json").is_file():
             p = p / "campaign.json"
+        elif (p / "campaign.partial.json").is_file():  # an interrupted campaign: said so
+            p = p / "campaign.partial.json"
         else:
             raise InputError(
                 f"{text} is not a run folder: it holds no report.json (nor campaign.json); give a "
@@ -235,12 +238,28 @@ def campaign_rows(A: Side, B: Side, tolerances) -> list[Row]:
                 if c is not None:
                     row.status, row.failed = ("ok", False) if c.passed else ("WORSE", True)
             rows.append(row)
+    from .campaign.outputs import runs_not_finished
+
     na, nb = (sum(r.get("status") != "ok" for r in s.doc.get("rows") or []) for s in (A, B))
-    more = nb > na
-    rows.append(
-        Row("failed runs", na, nb, "WORSE" if more else "ok" if na == nb else "better", more)
-    )
+    ua, ub = runs_not_finished(A.doc), runs_not_finished(B.doc)
+    for name, a, b in (("failed runs", na, nb), ("runs not finished", ua, ub)):
+        if name == "failed runs" or a or b:  # an interrupted campaign's, counted as failing
+            rows.append(Row(name, a, b, "WORSE" if b > a else "ok" if a == b else "better", b > a))
     return rows
+
+
+def interrupted_warning(side: Side, which: str) -> str | None:
+    """The line that says a campaign side was interrupted (a campaign.partial.json), or None."""
+    from .campaign.outputs import runs_not_finished, runs_planned
+
+    if side.kind != "campaign" or not side.doc.get("interrupted"):
+        return None
+    left, planned = runs_not_finished(side.doc), runs_planned(side.doc)
+    of = f"{planned - left} of its {planned} runs finished" if planned else "some runs finished"
+    return (
+        f"WARNING: {which} ({side.path}) is an interrupted campaign ({of}): its figures are "
+        "of the finished runs; the others are counted as not finished"
+    )
 
 
 # ------------------------------------------------------------------ text
@@ -322,7 +341,7 @@ def _parser():
 
 def compare_main(argv: list[str]) -> int:
     """``validate compare``: see the module docstring."""
-    from .files import check_output_file
+    from .files import check_recording_file
 
     args = _parser().parse_args(argv)
     A, B = load_side(args.a), load_side(args.b)
@@ -350,7 +369,7 @@ def compare_main(argv: list[str]) -> int:
         rec = Path(args.out) if args.out else Path("runs") / f"compare-{A.label}-vs-{B.label}.rrd"
         if rec.resolve() in {A.path.resolve() / "report.json", B.path.resolve() / "report.json"}:
             raise InputError(f"--out {rec} is one of the reports compared; give another file")
-        check_output_file(rec, "--out")  # fmt: skip
+        check_recording_file(rec, "--out", "compare.rrd")  # fmt: skip
     ok = not any(r.failed for r in rows)
     lines = []
     if not same_scene(A, B):
@@ -363,6 +382,10 @@ def compare_main(argv: list[str]) -> int:
         warn = f"WARNING: A and B are of different scenes ({what}): their figures describe different missions"
         print(f"validate compare: {warn}", file=sys.stderr)
         lines.append(warn)
+    for side, which in ((A, "A"), (B, "B")):
+        if warn := interrupted_warning(side, which):
+            print(f"validate compare: {warn}", file=sys.stderr)
+            lines.append(warn)
     lines += [f"A          {A.path}  ({A.kind})", f"B          {B.path}  ({B.kind})",
               f"settings that differ ({len(settings)}; {same} the same)", table(settings),
               f"metrics and checks: A, B, B − A and B against the tolerances of {args.gates or ('validation.gates.TOLERANCES' if A.kind == 'run' else 'none (give --gates)')}",

@@ -173,22 +173,49 @@ def check_output_folder(
                 )
 
 
-def check_output_file(path: Path, flag: str, taken: dict[Path, str] | None = None) -> None:
+def check_output_file(
+    path: Path, flag: str, taken: dict[Path, str] | None = None, example: str = "junit.xml"
+) -> None:
     """Raise InputError unless the file ``path`` can be written (under a temporary name beside
     it first): within the file system's limits, not a folder, its folder writable or possible
-    to make, and not one of the command's other outputs (``taken``: path → what it is)."""
+    to make, and not one of the command's other outputs (``taken``: path → what it is).
+    ``example`` names a file of the kind in the message for a folder."""
     given = _plain_path(path, flag)
     with _unexpected(flag, given):
         _fits([path, path.with_name(f".{path.name}.{os.getpid()}.part")], flag, given)
         if os.path.basename(given) in ("", ".", "..") or path.is_dir():
             raise InputError(
-                f"{flag} {given} is a folder; give the path of a file, like {path / 'junit.xml'}"
+                f"{flag} {given} is a folder; give the path of a file, like {path / example}"
             )
         _creatable_folder(path.parent, flag, given)
         for other, what in (taken or {}).items():
             if path.resolve() == other.resolve():
                 raise InputError(
                     f"{flag} {given} is where the command writes {what}; give another file"
+                )
+
+
+RECORDING_MAGIC = b"RRF2"  # how a Rerun recording (.rrd) begins
+
+
+def check_recording_file(path: Path, flag: str, example: str) -> None:
+    """Raise InputError unless ``path`` can be written as a Rerun recording: as
+    :func:`check_output_file`, named ``*.rrd``, and not an existing file that is not one (it
+    would be overwritten)."""
+    check_output_file(path, flag, example=example)
+    if path.suffix.lower() != ".rrd":
+        raise InputError(
+            f"{flag} {path}: a recording is written there; give a file name ending in .rrd, "
+            f"like {path.with_name(example)}"
+        )
+    with _unexpected(flag, str(path)):
+        if path.is_file() and path.stat().st_size:
+            with open(path, "rb") as f:
+                head = f.read(len(RECORDING_MAGIC))
+            if head != RECORDING_MAGIC:
+                raise InputError(
+                    f"{flag} {path} exists and is not a Rerun recording; it is not overwritten: "
+                    "remove it or give another file"
                 )
 
 

@@ -34,7 +34,7 @@ from ..gates import (
     tolerance_check,
     value_of,
 )
-from .outputs import CAMPAIGN_FORMAT
+from .outputs import CAMPAIGN_FORMAT, runs_not_finished, runs_planned
 from .stats import SUMMARY_METRICS
 
 Key = tuple[str, str]  # (algorithm or "*", summary metric)
@@ -144,7 +144,8 @@ def load_campaign_baseline(
     path, scene_name: str, gates: CampaignGates | None = None, algorithms=()
 ) -> dict:
     """Read a baseline campaign (its campaign.json) of the scene ``scene_name``; with ``gates``,
-    refuse it unless it holds every value their tolerances compare for ``algorithms``."""
+    refuse it unless it holds every value their tolerances compare for ``algorithms``. An
+    interrupted campaign (a campaign.partial.json) is refused: its figures are of some runs."""
     base = read_json(
         path,
         "baseline campaign",
@@ -152,6 +153,17 @@ def load_campaign_baseline(
         ("format", "spec", "summary"),
         CAMPAIGN_FORMAT,
     )
+    if base.get("interrupted"):
+        left = runs_not_finished(base)
+        raise InputError(
+            f"{path}: the baseline campaign was interrupted"
+            + (f" ({left} of its {runs_planned(base)} runs not finished)" if left else "")
+            + "; give a complete campaign's campaign.json"
+        )
+    if not isinstance(base["spec"], dict):
+        raise InputError(
+            f"{path}: the baseline campaign has no spec; give a campaign.json written by validate campaign"
+        )
     if base["spec"].get("scene") != scene_name:
         raise InputError(
             f"{path}: the baseline campaign is of scene {base['spec'].get('scene')!r}, this one of {scene_name!r}"

@@ -26,6 +26,10 @@ CSV_COLUMNS = (
     "seed",
     "status",
     *ROW_METRICS,
+    "chosen_cost",  # with flight: the chosen attempt's plan, beside the first plan's figures
+    "chosen_length_m",
+    "plan_time_total_s",  # every plan the run made
+    "nfev_total",
     "dispersion_flights",
     "dispersion_flyable",
     "flyable_probability",
@@ -58,6 +62,24 @@ def campaign_json(result: CampaignResult) -> dict:
         "summary": result.summary,
         "rows": result.rows,
     }
+
+
+def runs_planned(doc: dict) -> int | None:
+    """The runs a campaign's spec asks for (runs × algorithms), or None if it does not say."""
+    spec = doc.get("spec") if isinstance(doc.get("spec"), dict) else {}
+    runs, algs = spec.get("runs"), spec.get("algorithms")
+    if isinstance(runs, bool) or not isinstance(runs, int) or not isinstance(algs, list | tuple):
+        return None
+    return runs * len(algs)
+
+
+def runs_not_finished(doc: dict) -> int:
+    """The runs an interrupted campaign (its campaign.partial.json) did not finish; 0 for a
+    complete one."""
+    planned = runs_planned(doc)
+    if not doc.get("interrupted") or planned is None:
+        return 0
+    return max(0, planned - len(doc.get("rows") or []))
 
 
 def write_csv(path, rows: list[dict]) -> None:
