@@ -178,7 +178,8 @@ def check_output_file(
 ) -> None:
     """Raise InputError unless the file ``path`` can be written (under a temporary name beside
     it first): within the file system's limits, not a folder, its folder writable or possible
-    to make, and not one of the command's other outputs (``taken``: path → what it is)."""
+    to make, and not one of the command's other outputs (``taken``: path → what it is).
+    ``example`` names a file of the kind in the message for a folder."""
     given = _plain_path(path, flag)
     with _unexpected(flag, given):
         _fits([path, path.with_name(f".{path.name}.{os.getpid()}.part")], flag, given)
@@ -191,6 +192,30 @@ def check_output_file(
             if path.resolve() == other.resolve():
                 raise InputError(
                     f"{flag} {given} is where the command writes {what}; give another file"
+                )
+
+
+RECORDING_MAGIC = b"RRF2"  # how a Rerun recording (.rrd) begins
+
+
+def check_recording_file(path: Path, flag: str, example: str) -> None:
+    """Raise InputError unless ``path`` can be written as a Rerun recording: as
+    :func:`check_output_file`, named ``*.rrd``, and not an existing file that is not one (it
+    would be overwritten)."""
+    check_output_file(path, flag, example=example)
+    if path.suffix.lower() != ".rrd":
+        raise InputError(
+            f"{flag} {path}: a recording is written there; give a file name ending in .rrd, "
+            f"like {path.with_name(example)}"
+        )
+    with _unexpected(flag, str(path)):
+        if path.is_file() and path.stat().st_size:
+            with open(path, "rb") as f:
+                head = f.read(len(RECORDING_MAGIC))
+            if head != RECORDING_MAGIC:
+                raise InputError(
+                    f"{flag} {path} exists and is not a Rerun recording; it is not overwritten: "
+                    "remove it or give another file"
                 )
 
 
@@ -230,19 +255,28 @@ def stale_stages(out: Path) -> list[Path]:
 
 def staging(out: Path) -> Path:
     """A hidden staging folder ``out/.validate-<pid>`` (created empty, checked writable); stale
-    staging folders of processes that are gone are removed on the way."""
+    staging folders of processes that are gone are removed on the way. Interrupted on the way
+    (a signal), it removes the folder it made: the caller never got its name to remove it."""
+    stage = out / stage_name()
+    made = False
     try:
         out.mkdir(parents=True, exist_ok=True)
         for old in stale_stages(out):
             shutil.rmtree(old, ignore_errors=True)
-        stage = out / stage_name()
         if stage.exists():  # a process of the same number that is gone left it
             shutil.rmtree(stage)
+        made = True
         stage.mkdir()
         (stage / ".probe").write_text("")
         (stage / ".probe").unlink()
     except OSError as exc:
+        if made:
+            shutil.rmtree(stage, ignore_errors=True)
         raise InputError(
             f"output folder {out} is not writable ({exc.strerror}); give another --out"
         ) from None
+    except BaseException:  # Ctrl-C, SIGTERM, SIGHUP (validation.process)
+        if made:
+            shutil.rmtree(stage, ignore_errors=True)
+        raise
     return stage
