@@ -156,7 +156,8 @@ class Diagnostics:
     """What the controller did in its last step (for the flight log)."""
 
     tilt_limited: bool = False
-    thrust_limited: bool = False
+    thrust_limited: bool = False  # the collective at its cap, or the vertical demand clamped
+    thrust_capped: bool = False  # the collective at its cap alone (the thrust ran out)
     motor_saturated: bool = False
     roll_sp: float = 0.0
     pitch_sp: float = 0.0
@@ -270,9 +271,8 @@ class Controller:
         asx = ax + g.vel_p * ex + iv0 - g.vel_d * fx
         asy = ay + g.vel_p * ey + iv1 - g.vel_d * fy
         asz = az + g.vel_z_p * ez + iv2 - g.vel_z_d * fz
-        # vertical priority: the vertical demand first, within its limits, the integrator's
-        # upward share on top of them: it makes up thrust the static thrust curve promises
-        # and the rotors do not give (air flowing through tilted rotors in a strong wind)
+        # vertical priority: the vertical demand first, within its limits, the integrator's upward
+        # share on top (the thrust the static curve promises and tilted rotors in wind do not give)
         up_max = lim.accel_up_max_mps2 + (iv2 if iv2 > 0.0 else 0.0)
         asz_c = min(max(asz, -lim.accel_down_max_mps2), up_max)
         up = G + asz_c
@@ -326,7 +326,7 @@ class Controller:
         self.u0 = u0
         d = self.diagnostics
         d.tilt_limited = tilt_limited
-        d.thrust_limited = thrust > max_thrust or asz_c != asz
+        d.thrust_capped, d.thrust_limited = (c := thrust > max_thrust), c or asz_c != asz
         d.roll_sp, d.pitch_sp, d.yaw_sp = roll_sp, pitch_sp, yaw_ref
         d.thrust_sp_n = thrust_n
 

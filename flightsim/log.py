@@ -31,6 +31,7 @@ FIELDS: dict[str, tuple[int, type]] = {
     "terrain_m": (0, float),
     "wind": (3, float),
     "tilt_limited": (0, bool),
+    "thrust_capped": (0, bool),
     "motor_saturated": (0, bool),
     "battery_soc": (0, float),
     "battery_v": (0, float),
@@ -57,7 +58,8 @@ class FlightLog:
     (ZYX, FLU body in ENU); rates (K, 3) p, q, r rad/s (FLU); pos_sp, vel_sp (K, 3) the
     reference; att_sp (K, 3), rate_sp (K, 3) the controller's setpoints; esc (K, 4) FR, AL, FL, AR
     commands; thrust_sp_n (K,); terrain_m (K,) ground height under the vehicle; wind (K, 3) ENU
-    m/s; tilt_limited, motor_saturated (K,) bool; battery_soc (K,) the pack's state of charge,
+    m/s; tilt_limited, thrust_capped (the collective at its thrust cap: the thrust ran out),
+    motor_saturated (K,) bool; battery_soc (K,) the pack's state of charge,
     battery_v (K,) its terminal voltage V, battery_a (K,) its current A (nan without a battery).
     Scalars: status, message, seed, duration_s (simulated), steps, motor_saturation_frac and
     tilt_limit_frac (over every step, not only logged ones), wall_time_s, rate_hz;
@@ -87,6 +89,7 @@ class FlightLog:
     terrain_m: np.ndarray
     wind: np.ndarray
     tilt_limited: np.ndarray
+    thrust_capped: np.ndarray
     motor_saturated: np.ndarray
     battery_soc: np.ndarray
     battery_v: np.ndarray
@@ -130,6 +133,11 @@ class FlightLog:
     def tilt(self) -> np.ndarray:
         """(K,) angle between the body's z axis and the vertical, rad."""
         return np.arccos(np.clip(np.cos(self.att[:, 0]) * np.cos(self.att[:, 1]), -1.0, 1.0))
+
+    @property
+    def thrust_limit_frac(self) -> float:
+        """The share of the logged samples with the collective at its thrust cap (0 for none)."""
+        return float(np.mean(self.thrust_capped)) if len(self.thrust_capped) else 0.0
 
     @property
     def clearance(self) -> np.ndarray:
@@ -241,6 +249,7 @@ class LogBuffer:
             terrain,
             w,
             tilt_limited,
+            thrust_capped,
             motor_saturated,
             b_soc,
             b_v,
@@ -260,6 +269,7 @@ class LogBuffer:
         terrain[j] = ground_m
         w[j, 0], w[j, 1], w[j, 2] = wind
         tilt_limited[j] = d.tilt_limited
+        thrust_capped[j] = d.thrust_capped
         motor_saturated[j] = d.motor_saturated
         b_soc[j], b_v[j], b_a[j] = battery
         self.n = j + 1

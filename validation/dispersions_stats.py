@@ -49,7 +49,8 @@ BINARY_CHECKS = ("flight_logged", "crash_or_loss_of_control", "flight_finite")
 def check_margins(checks) -> dict[str, float]:
     """Each flight check's margin: how far its value is inside its limit (negative: outside) as
     a fraction of the limit, (value − limit)/|limit| for a minimum and (limit − value)/|limit| for
-    a maximum, or in the check's unit when the limit is 0 (the obstacle distances' 0 m). Only
+    a maximum, or in the check's unit when the limit is 0 (the obstacle distances' 0 m); for the
+    terrain clearance, of its limit away from the pads (``extra["limit_away_m"]``). Only
     flight checks with a finite value and limit count, not those that say only yes or no
     (``BINARY_CHECKS``)."""
     from .checks import CHECKS
@@ -60,7 +61,7 @@ def check_margins(checks) -> dict[str, float]:
     for c in checks:
         if c.id in flown and math.isfinite(c.value) and math.isfinite(c.limit):
             d = c.value - c.limit if c.kind == "min" else c.limit - c.value
-            out[c.id] = d / (abs(c.limit) or 1.0)
+            out[c.id] = d / (abs(c.extra.get("limit_away_m", c.limit)) or 1.0)
     return out
 
 

@@ -23,6 +23,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from flightsim import atmosphere as air
 from flightsim.exits import TAKEN_OFF_M
 from flightsim.footprint import Footprint, footprint_clearance, highest_terrain
 from flightsim.sim import START_ON_GROUND_M, ExitStatus, FlightLog
@@ -36,7 +37,6 @@ from .checks import (
     CheckResult,
     FlyLimits,
     _max_check,
-    _min_check,
     _obstacle_checks,
     battery_checks,
     check,
@@ -91,6 +91,36 @@ def flight_cause(
     else:
         what, ending = f"{status.value} {weather}", f"({log.message})"
     return what, f"{what} at t = {at_s:.1f} s {ending}"
+
+
+def density_altitude_m(rho_kg_m3: float) -> float:
+    """The height (m above sea level, geometric) at which the standard atmosphere has this
+    density (the inverse of ``flightsim.atmosphere.density_kg_m3`` with no offset, below 11 km)."""
+    rho0, n = air.P0_PA / (air.R_AIR * air.T0_K), air.G0 / (air.R_AIR * air.LAPSE_K_M) - 1.0
+    h = air.T0_K / air.LAPSE_K_M * (1.0 - (rho_kg_m3 / rho0) ** (1.0 / n))  # geopotential
+    return h * air.EARTH_RADIUS_M / (air.EARTH_RADIUS_M - h)
+
+
+def thrust_phrase(scene: Scene, log: FlightLog, finite: np.ndarray, onset: int) -> str:
+    """``, its thrust at its limit (…)`` when the collective was at its thrust cap
+    (``FlightLog.thrust_capped``) over most of the run-up to an early end: from ``onset`` (the
+    final excursion's first sample), or over the last ``RECOVERY_S`` if that is longer; with the
+    air there (its density at the last sample, in the flight's air: the scene's temperature at
+    the take-off point, the standard lapse above it) and its density altitude; else ""."""
+    t, capped = log.t[finite], log.thrust_capped[finite]
+    if not len(t):
+        return ""
+    start = min(onset, int(np.searchsorted(t, t[-1] - RECOVERY_S)))
+    share = float(np.mean(capped[start:]))
+    if share <= 0.5:
+        return ""
+    z0, z = float(log.pos[finite][0, 2]), float(log.pos[finite][-1, 2])
+    rho = air.density_kg_m3(z, air.temperature_offset_k(scene.weather.temperature_c, z0))
+    return (
+        f", its thrust at its limit (the collective at its cap {share:.0%} of the last "
+        f"{t[-1] - t[start]:.1f} s, in air of {rho:.3f} kg/m³: density altitude "
+        f"{density_altitude_m(rho):.0f} m)"
+    )
 
 
 def flown_required_clearance(
@@ -192,20 +222,27 @@ def flight_checks(
         clear = pf[:, 2] - log.terrain_m[finite]
         low = footprint_clearance(fp, scene.terrain, pf, log.att[finite], log.terrain_m[finite])
         req = flown_required_clearance(scene, pf, frac, fp, allowed)
-        margin = low - req + frac
-        up = airborne(clear)  # on the pad the value is the limit by construction
+        margin = low - req + frac  # the margin over the local requirement, shifted to frac
+        up = airborne(clear)  # on the pad the footprint is at its requirement by construction
         away = req >= frac  # off the ends' pads and approaches: the full clearance is due
         centre = clear[away] if away.any() else clear[up]
-        c = _min_check(
+        # the value: the footprint's clearance at the sample of least margin; the limit: the
+        # requirement there (frac away from the pads and their approaches)
+        k = int(np.argmin(margin[up]))
+        v, need = float(low[up][k]), float(req[up][k])
+        c = check(
             "flown_terrain_clearance",
-            margin[up],
-            frac,
+            v >= need - TOL,
+            v,
+            need,
             "m",
-            pf[up],
-            tf[up],
-            detail="lowest point of the vehicle above the highest terrain within its rotor "
-            "radius, in the air",
-            extra={"centre_min_m": float(np.min(centre))},
+            "min",
+            tuple(float(x) for x in pf[up][k]),
+            float(tf[up][k]),
+            "lowest point of the vehicle above the highest terrain within its rotor radius, in "
+            "the air"
+            + ("" if need >= frac else f"; near a pad, where less than the {frac:g} m is due"),
+            {"centre_min_m": float(np.min(centre)), "margin_m": v - need, "limit_away_m": frac},
         )
         add(c, margin, frac)
         add(_max_check("flown_ceiling", clear, ceiling, "m AGL", pf, tf), clear, ceiling)
@@ -308,6 +345,7 @@ def flight_checks(
         over = f", beyond the vehicle's {lim.max_wind_mps:g} m/s limit (it met {mean_wind.value:.1f} m/s"
         frac = log.tilt_limit_frac
         over += f", at its tilt limit {frac:.0%} of the time)" if frac >= 0.01 else ")"
+    over += thrust_phrase(scene, log, finite, onset)
     at = cut_at if attitude_lost else t_end
     what, words = flight_cause(log, wind, at, attitude_lost, over)
     cause = check(

@@ -350,6 +350,7 @@ def build_report(o: Outcome) -> dict[str, Any]:
             "battery_temperature_c": _num(log.battery_temperature_c),
             "battery_takeoff_temperature_c": _num(log.battery_takeoff_temperature_c),
             "tilt_limit_frac": _num(log.tilt_limit_frac),
+            "thrust_limit_frac": _num(log.thrust_limit_frac),
             "reached_goal": goal is not None and goal.passed,
             "crashed": log.status.crashed,
             "loss_of_control": log.status is ExitStatus.LOST_CONTROL,

@@ -177,7 +177,8 @@ def write_recording(path: Path, o: Outcome) -> Path:
     sc, p, log = o.scene, o.plan, o.log
     rec = rr.RecordingStream(APP_ID, recording_id=f"{sc.name}-{o.algorithm}-{o.seed}")
     alg = o.algorithm
-    limit = {c.id: c.limit for c in o.checks}  # the limits the checks applied, by check id
+    # the limits the checks applied, by check id (the terrain clearance's away from the pads)
+    limit = {c.id: c.extra.get("limit_away_m", c.limit) for c in o.checks}
     ceiling = limit.get("planned_ceiling", sc.airspace.ceiling_agl_m)
     metrics = rrb.Vertical(
         rrb.TimeSeriesView(origin="/metrics/clearance", name="terrain clearance (m)"),
