@@ -50,6 +50,7 @@ from .cli_args import (  # noqa: F401 (re-exported: other modules import them fr
     whole_arg,
 )
 from .cli_text import check_table, flight_summary, plan_summary, scene_summary, verdict_line
+from .dossier_provenance import input_files
 from .files import check_name, check_output_file, check_output_folder, stage_name, staging
 from .process import (
     deferred_signals,
@@ -120,14 +121,27 @@ def planned_outputs(
     return names, temporary
 
 
-def check_outputs(args, scene_name: str, out: Path) -> None:
-    """Everything the run will write, checked before the work: InputError if any cannot be."""
+def check_outputs(args, scene_name: str, out: Path, inputs: dict | None = None) -> None:
+    """Everything the run will write, checked before the work: InputError if any cannot be, or
+    would overwrite one of the run's ``inputs`` (path → what it is: ``input_files``)."""
     check_name(
         scene_name, "the scene name", 'set name = "…" in the scene file (or rename the file)'
     )
     names, temporary = planned_outputs(out, scene_name, not args.no_recording, args.dossier)
     check_output_folder(out, names, temporary)
+    read = {p.resolve(): what for p, what in (inputs or {}).items()}
+    for n in names:
+        if (out / n).resolve() in read:
+            raise InputError(
+                f"--out {out}: its {n} would overwrite {read[(out / n).resolve()]} "
+                f"({out / n}); give another --out"
+            )
     if args.junit:
+        if Path(args.junit).resolve() in read:
+            raise InputError(
+                f"--junit {args.junit} would overwrite {read[Path(args.junit).resolve()]}; "
+                "give another file"
+            )
         check_output_file(Path(args.junit), "--junit", {out / n: f"its {n}" for n in names})
 
 
@@ -293,7 +307,8 @@ def _command(argv: list[str]) -> int:
         if baseline is not None:  # a metric it cannot be compared on: refused, not left out
             check_baseline(args.baseline, baseline, tolerances)
         out = Path(args.out) if args.out else dispersions.default_out(args, scene.name)
-        check_outputs(args, scene.name, out)
+        inputs = input_files(scene, (args.gates, "the gates file"), (args.baseline, "the baseline"))
+        check_outputs(args, scene.name, out, inputs)
         if args.junit:
             _probe(Path(args.junit), "--junit")  # a folder that cannot really be written in
         stage = staging(out)

@@ -86,6 +86,25 @@ def _scene_inputs(path: Path) -> tuple[dict[str, Any], dict[str, str | None]]:
     return dem, files
 
 
+def input_files(scene, *others) -> dict[Path, str]:
+    """The files a run reads, each with what it is: the scene file, its DEM and GIS files (a
+    shapefile with its sidecars) and ``others`` ((path or None, what) pairs: the gates file, the
+    baseline): what no output may overwrite."""
+    out: dict[Path, str] = {}
+    path = Path(scene.path) if getattr(scene, "path", None) else None
+    if path is not None:
+        out[path] = "the scene file"
+        dem, files = _scene_inputs(path)
+        if dem.get("dem") and _builtin_dem(dem["dem"]) is None:
+            out[path.parent / dem["dem"]] = "the scene's DEM"
+        for name in files:
+            out[path.parent / name] = "a GIS file of the scene"
+    for given, what in others:
+        if given:
+            out[Path(given)] = what
+    return out
+
+
 def command_line(argv: list[str] | None = None) -> dict[str, Any]:
     """``argv`` (the arguments after ``validate``; default: this process's), the command as one
     shell line, and the folder it ran in (relative paths in it are relative to that)."""

@@ -29,6 +29,7 @@ from flightsim.sim import START_ON_GROUND_M, ExitStatus, FlightLog
 from flightsim.trajectory import cross_track
 from flightsim.vehicle import Quadcopter
 from psoba import geometry
+from psoba.errors import InputError
 from psoba.scene import Scene, Wind
 
 from .checks import (
@@ -122,6 +123,26 @@ def flown_required_clearance(
         off_pad = np.maximum(geometry.horizontal_distance(pts, end) - pad, 0.0)
         req = np.minimum(req, c_end + off_pad)
     return req
+
+
+def check_start_clear(scene: Scene, fp: Footprint) -> None:
+    """InputError when the mission starts in the air (``START_ON_GROUND_M`` or more above the
+    terrain, so the flight begins hovering there) but so low over a slope that the vehicle's
+    gear or rotors, level, reach the terrain within the rotor radius: a start that is neither on
+    the ground nor clear of it."""
+    m, t = scene.mission, scene.terrain
+    if m.start_agl_m < START_ON_GROUND_M:
+        return
+    xy = np.array([m.start_m[:2]])
+    rise = float(highest_terrain(t, xy, fp.rotor_radius_m)[0] - t.height(xy)[0])
+    below = max(fp.gear_below(1.0, 0.0), fp.rotor_below(1.0, 0.0))  # level: the gear's feet
+    if m.start_agl_m - below < rise:
+        raise InputError(
+            f"the start is {m.start_agl_m:g} m above the ground, but the ground rises "
+            f"{rise:.2f} m within the vehicle's {fp.rotor_radius_m:.2f} m rotor radius: its gear or "
+            f"rotors would touch it; start on the ground (0 m, on ground less steep than 30°) "
+            f"or more than {rise + below:.2f} m above it"
+        )
 
 
 def airborne(clearance_m: np.ndarray) -> slice:

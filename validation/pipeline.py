@@ -73,7 +73,7 @@ from .checks import (
 )
 from .cli_text import flight_height_agl, turbulence_figures
 from .dossier_provenance import provenance
-from .flown import cut_short
+from .flown import check_start_clear, cut_short
 
 REPORT_FORMAT = 2
 DEFAULT_SENSORS = "standard"  # the profile of a scene that names none
@@ -239,6 +239,7 @@ def judge(
         speed = speed or SpeedLimits(cruise_mps=scene.mission.cruise_speed_mps)
         ref = flight_reference(flight_path(scene, p), speed)
         craft = make_vehicle(scene, load=load)
+        check_start_clear(scene, craft.footprint)  # InputError: neither on the ground nor clear
         log = fly(
             craft,
             default_controller(craft),
