@@ -4,8 +4,8 @@
     report = outcome.report           # the dict written as report.json
 
 Seeds: the planner's generator is ``default_rng(seed)`` and the Dryden turbulence flown
-(``flightsim.turbulence``; JSBSim's own is off) is seeded with ``seed``, the sensors' noise with ``sensor_seed`` (default ``seed``); the same seeds give the same
-plan, the same flight and the same report (wall times aside).
+(``flightsim.turbulence``; JSBSim's own is off) is seeded with ``seed``, the sensors' noise with
+``sensor_seed`` (default ``seed``); the same seeds give the same plan, flight and report.
 
 Sensors: the controller flies on what a sensor profile (``flightsim.sensors``) lets its filter
 estimate; the checks judge the true state. The profile is the command line's, else the scene's
