@@ -3,9 +3,8 @@
     outcome = run(scene, algorithm="psoba", seed=1)
     report = outcome.report           # the dict written as report.json
 
-Seeds: the planner's generator is ``default_rng(seed)`` and the Dryden turbulence flown
-(``flightsim.turbulence``; JSBSim's own is off) is seeded with ``seed``, the sensors' noise with
-``sensor_seed`` (default ``seed``); the same seeds give the same plan, flight and report.
+Seeds: the planner's ``default_rng(seed)``, the Dryden turbulence (``flightsim.turbulence``) ``seed``,
+the sensors' noise ``sensor_seed`` (default ``seed``): the same seeds, the same plan, flight, report.
 
 Sensors: the controller flies on what a sensor profile (``flightsim.sensors``) lets its filter
 estimate; the checks judge the true state. The profile is the command line's, else the scene's
