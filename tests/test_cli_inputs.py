@@ -120,5 +120,5 @@ def test_compare_does_not_overwrite_a_file_that_is_not_a_recording(run, tmp_path
     other = tmp_path / "notes.txt"
     other.write_text("mine")
     assert cli.main(["compare", str(run), str(run), "--out", str(other)]) == 2
-    assert "give a file ending in .rrd" in one_line(capsys.readouterr().err)
+    assert "give a file name ending in .rrd" in one_line(capsys.readouterr().err)
     assert other.read_text() == "mine"
