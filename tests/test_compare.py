@@ -231,6 +231,6 @@ def test_out_is_a_recording_and_no_other_file_is_overwritten(runs, tmp_path, cap
     assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
     assert str(target) in err
     if case == "folder":
-        assert "junit" not in err and str(target / "compare.rrd") in err
+        assert "junit" not in err and str(target / "compare-") in err and ".rrd" in err
     else:
         assert target.read_text() == "someone's file\n"
