@@ -39,6 +39,34 @@ factor = 2.0
 """
 
 
+# a small flat scene with a ground start and an ideal-sensor flight of about a minute: the
+# command-line tests' own
+CLI_SCENE = """name = "base"
+[terrain]
+extent = [200.0, 200.0]
+cell = 2.0
+base = 0.0
+[mission]
+start = [20.0, 20.0, 0.0]
+goal = [180.0, 170.0, 10.0]
+cruise_speed = 5.0
+[airspace]
+ceiling_agl = 60.0
+min_clearance = 3.0
+[sensors]
+profile = "ideal"
+"""
+QUICK = ["--pop", "10", "--iterations", "5", "--replan", "0", "--no-recording"]
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    """The path of ``CLI_SCENE`` written once for the module."""
+    p = tmp_path_factory.mktemp("scene") / "base.toml"
+    p.write_text(CLI_SCENE)
+    return p
+
+
 @pytest.fixture
 def write_scene(tmp_path):
     """write_scene(text=BASE_SCENE, replace={old: new}) -> Path of a scene file."""

@@ -8,32 +8,9 @@ import io
 import json
 
 import pytest
+from conftest import QUICK
 
 from validation import cli
-
-BASE = """name = "base"
-[terrain]
-extent = [200.0, 200.0]
-cell = 2.0
-base = 0.0
-[mission]
-start = [20.0, 20.0, 0.0]
-goal = [180.0, 170.0, 10.0]
-cruise_speed = 5.0
-[airspace]
-ceiling_agl = 60.0
-min_clearance = 3.0
-[sensors]
-profile = "ideal"
-"""
-QUICK = ["--pop", "10", "--iterations", "5", "--replan", "0", "--no-recording"]
-
-
-@pytest.fixture(scope="module")
-def base(tmp_path_factory):
-    p = tmp_path_factory.mktemp("scene") / "base.toml"
-    p.write_text(BASE)
-    return p
 
 
 @pytest.fixture(scope="module")

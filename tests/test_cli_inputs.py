@@ -6,27 +6,13 @@ from __future__ import annotations
 import dataclasses
 
 import pytest
+from conftest import CLI_SCENE as BASE
 
 import psoba.scene
 from psoba.scene import load_scene
 from validation import cli
 from validation.cli_text import _share, scene_summary
 
-BASE = """name = "base"
-[terrain]
-extent = [200.0, 200.0]
-cell = 2.0
-base = 0.0
-[mission]
-start = [20.0, 20.0, 0.0]
-goal = [180.0, 170.0, 10.0]
-cruise_speed = 5.0
-[airspace]
-ceiling_agl = 60.0
-min_clearance = 3.0
-[sensors]
-profile = "ideal"
-"""
 QUICK = ["--pop", "10", "--iterations", "3", "--replan", "0", "--no-recording", "--quiet"]
 
 

@@ -6,35 +6,13 @@ from __future__ import annotations
 import json
 
 import pytest
+from conftest import CLI_SCENE as BASE
+from conftest import QUICK
 
 from psoba.scene import Gust, Wind
 from validation import cli
 from validation.cli_args import parse_wind
 from validation.cli_text import describe_wind, gusts_met, w20_warning
-
-BASE = """name = "base"
-[terrain]
-extent = [200.0, 200.0]
-cell = 2.0
-base = 0.0
-[mission]
-start = [20.0, 20.0, 0.0]
-goal = [180.0, 170.0, 10.0]
-cruise_speed = 5.0
-[airspace]
-ceiling_agl = 60.0
-min_clearance = 3.0
-[sensors]
-profile = "ideal"
-"""
-QUICK = ["--pop", "10", "--iterations", "5", "--replan", "0", "--no-recording"]
-
-
-@pytest.fixture(scope="module")
-def base(tmp_path_factory):
-    p = tmp_path_factory.mktemp("scene") / "base.toml"
-    p.write_text(BASE)
-    return p
 
 
 def test_a_gust_after_the_flight_is_not_met_and_warned_of(base, tmp_path, capsys):
