@@ -118,6 +118,9 @@ class Wind:
             )
         for axis, v in zip(("east", "north", "up"), self.steady_mps, strict=True):
             scene_range("wind.steady").require(v, f"steady wind {axis}")
+        east, north, _ = self.steady_mps  # the range bounds the speed, not each axis alone
+        speed = round(math.hypot(east, north), 9)  # a drawn 60 m/s is not refused for rounding
+        scene_range("wind.steady").require(speed, "steady wind's horizontal speed")
         for k, g in enumerate(self.gusts):
             for key, field_name in _GUST_FIELDS:
                 scene_range(f"wind.gusts.{key}").require(

@@ -289,6 +289,12 @@ def load_scene(spec: str | Path) -> Scene:
             "name", f"{name!r} cannot name output files", "use letters, digits, '-' and '_'"
         )
     description = r.string("description", "")
+    if any(ord(ch) < 32 or 127 <= ord(ch) < 160 for ch in description):
+        raise r.err(
+            "description",
+            "holds a line break or a control character (it is printed as one line)",
+            "write it on one line of plain text",
+        )
     terrain = _load_terrain(r.sub("terrain", required=True), path.parent)  # type: ignore[arg-type]
 
     air = Airspace()

@@ -80,6 +80,8 @@ def test_mission_plan_round_trips(real_dem):
     assert all(i["frame"] == exports.FRAME_RELATIVE for i in nav)  # above home
     speeds = [i["params"][1] for i in items if i["command"] == exports.DO_CHANGE_SPEED]
     assert speeds and all(1.0 <= v <= o.scene.mission.cruise_speed_mps for v in speeds)
+    # the header's speeds are those flown (after a slowing replan, not the scene's)
+    assert mission["cruiseSpeed"] == mission["hoverSpeed"] == max(speeds)
     assert items[1]["command"] == exports.DO_CHANGE_SPEED  # a speed before the first leg
     lat0, lon0, home = mission["plannedHomePosition"]
     m = o.scene.mission

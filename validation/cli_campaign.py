@@ -205,6 +205,9 @@ def campaign_main(argv: list[str]) -> int:
             constraints=args.constraints,
         ),
     )  # validate early
+    if not args.fly and (args.wind or args.sensors is not None):
+        given = "--wind" if args.wind else "--sensors"
+        raise UsageError(f"{given} is for flights; drop it, or drop --no-fly to fly every plan")
     wind = parse_wind(args.wind) if args.wind else None
     from .pipeline import require_charge, require_cruise, scene_sensors
 

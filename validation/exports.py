@@ -197,7 +197,7 @@ def mission_plan(o: Outcome) -> dict:
         add(NAV_LAND, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - m.goal_agl_m - home_alt])
     else:  # the flight ends hovering at the goal: hold there (radius 0, yaw unchanged)
         add(NAV_LOITER_UNLIM, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - home_alt])
-    cruise = m.cruise_speed_mps
+    cruise = float(speeds.max()) if len(speeds) else m.cruise_speed_mps  # as flown (replans)
     return {
         "fileType": "Plan",
         "version": 1,

@@ -235,7 +235,12 @@ def replanned(
             e["outcome"] = f"not replanned: {failed} failed, which the plan cannot act on"
             break
         if k == replan:
-            e["outcome"] = f"out of attempts: {', '.join(f.check for f in fails)} still failed"
+            still = ", ".join(f.check for f in fails)
+            e["outcome"] = (
+                f"not replanned (--replan 0): {still} failed"
+                if replan == 0
+                else f"out of attempts: {still} still failed"
+            )
             break
         history += changes
         setup = replace(setup, params=p.params)  # its number of nodes: the warm start's
