@@ -31,7 +31,7 @@ def test_a_dispersed_failure_does_not_fail_the_exit_and_no_gate_is_blamed(windy)
     assert code == 0 and r["exit_code"] == 0
     (line,) = [v for v in text.splitlines() if v.startswith("verdict")]
     assert "gate" not in line
-    assert "1 of 6 dispersed flights failed mean_wind; out of attempts" in line
+    assert "1 of 6 dispersed flights failed mean_wind; not replanned (--replan 0)" in line
 
 
 def test_the_actionable_record_gives_the_failing_dispersed_flights_value(windy):

@@ -147,7 +147,7 @@ def test_a_plan_that_fails_in_flight_is_replanned(tmp_path, capsys):
     off = json.loads((tmp_path / "off" / "report.json").read_text())
     assert len(off["attempts"]) == 1 and off["attempts"][0]["chosen"]
     assert "flown_terrain_clearance" in off["attempts"][0]["failed"]
-    assert off["attempts"][0]["outcome"].startswith("out of attempts")
+    assert off["attempts"][0]["outcome"].startswith("not replanned (--replan 0): ")
 
     assert cli.main([*args, "--out", str(tmp_path / "on")]) == 0
     printed = capsys.readouterr().out
