@@ -382,3 +382,9 @@ def test_a_baseline_that_did_not_measure_a_default_metric_still_compares_the_res
     base["flight"] = {"min_obstacle_clearance_m": None}  # no obstacles: no figure
     with pytest.raises(InputError, match="min_terrain_clearance_m"):
         gates.check_baseline("b.json", base)
+
+
+def test_the_thrust_and_yaw_figures_are_gate_metrics():
+    # a lower share at the thrust cap and a lower yaw rate are better
+    for name in ("flight.thrust_limit_frac", "flight.max_yaw_rate_deg_s"):
+        assert name in REPORT_METRICS and direction(name) == LOWER

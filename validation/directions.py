@@ -37,6 +37,7 @@ DIRECTIONS: dict[str, str] = {
     "*.rms_cross_track_m": LOWER,
     "*.motor_saturation_frac": LOWER,
     "*.tilt_limit_frac": LOWER,
+    "*.thrust_limit_frac": LOWER,
     "*.wall_time_s": LOWER,
     "*.real_time_factor": HIGHER,
     "*.energy_used_Wh": LOWER,

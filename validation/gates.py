@@ -78,6 +78,7 @@ REPORT_METRICS: tuple[str, ...] = (
     "flight.rms_cross_track_m",
     "flight.motor_saturation_frac",
     "flight.tilt_limit_frac",
+    "flight.thrust_limit_frac",
     "flight.energy_used_Wh",
     "flight.battery_remaining_frac",
     "flight.min_battery_voltage_V",
