@@ -65,3 +65,11 @@ def density_kg_m3(z_m: float, offset_k: float = 0.0) -> float:
     t0 = T0_K + offset_k
     t = t0 - LAPSE_K_M * _geopotential(z_m)
     return P0_PA * (t / t0) ** _EXPONENT / (R_AIR * t)
+
+
+def density_altitude_m(rho_kg_m3: float) -> float:
+    """The height (m above sea level, geometric) at which the standard atmosphere has this
+    density (the inverse of :func:`density_kg_m3` with no offset, below 11 km)."""
+    rho0, n = P0_PA / (R_AIR * T0_K), _EXPONENT - 1.0
+    h = T0_K / LAPSE_K_M * (1.0 - (rho_kg_m3 / rho0) ** (1.0 / n))  # geopotential
+    return h * EARTH_RADIUS_M / (EARTH_RADIUS_M - h)

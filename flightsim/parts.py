@@ -145,6 +145,19 @@ def scene_loadout(scene: Scene, vehicle: str | None = None) -> Loadout:
     if choice is None:
         return Loadout(spec)
     payload = choice.payload_kg if spec.name == own else 0.0
+    top = spec.max_payload_kg
+    if isinstance(payload, (int, float)) and payload > top + 1e-9:  # named as the file has it
+        carries = (
+            f"{spec.name} carries no payload (its MTOW is its mass, {spec.mtow_kg:g} kg); give "
+            "payload_kg = 0"
+            if top <= 0
+            else f"{spec.name} carries at most {top:g} kg (MTOW {spec.mtow_kg:g} kg, "
+            f"{spec.mass_kg:g} kg empty); give payload_kg from 0 to {top:g}"
+        )
+        raise InputError(
+            f"{scene.path or scene.name}: vehicle.payload_kg: {payload!r} kg is too much: "
+            f"{carries} in [vehicle], or a larger model"
+        )
     return Loadout(spec, payload, choice.battery_soc)
 
 

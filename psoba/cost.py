@@ -188,18 +188,7 @@ class CostModel:
         L0 = float(np.linalg.norm(np.subtract(mission.landing_m, mission.takeoff_m)))
         object.__setattr__(self, "L0", L0)
         object.__setattr__(self, "ell", L0 / 100.0)
-        n_samples = self.samples
-        if n_samples is None:
-            sizes = [min(b.size_m[:2]) for b in self.scene.buildings]
-            sizes += [pr.width_m for pr in self.scene.prisms]
-            sizes += [2 * z.radius_m for z in self.scene.no_fly] + [
-                2 * t.radius_m for t in self.scene.threats if t.radius_m > 0
-            ]
-            t = self.scene.terrain
-            spacing = min([0.5 * min(sizes)] if sizes else [np.inf])
-            spacing = min(spacing, min(t.dx_m, t.dy_m), L0 / 100.0)
-            # planned paths run up to about twice |SE| (the paper's box): sample for 2 |SE|
-            n_samples = int(np.clip(math.ceil(2.0 * L0 / spacing), 100, 2000))
+        n_samples = self.default_samples(self.scene) if self.samples is None else self.samples
         object.__setattr__(self, "samples", n_samples)
         n_ctrl = self.n_nodes + 2
         object.__setattr__(self, "basis", SplineBasis.build(n_ctrl, self.degree, n_samples))
@@ -228,6 +217,18 @@ class CostModel:
         h_ref = ceiling if math.isfinite(ceiling) else max(tmax - tmin, L0)
         object.__setattr__(self, "h_ref", float(h_ref))
         object.__setattr__(self, "_work", PerThread())  # the evaluations' work arrays
+
+    @staticmethod
+    def default_samples(scene: Scene) -> int:
+        """The curve's samples when none are given: half the narrowest obstacle, a DEM cell or
+        |SE|/100 apart (the closest), over twice |SE| (planned paths run up to about that, the
+        paper's box), 100 to 2000 of them."""
+        m, t = scene.mission, scene.terrain
+        L0 = float(np.linalg.norm(np.subtract(m.landing_m, m.takeoff_m)))
+        sizes = [w for _, w in scene.obstacle_widths()]
+        spacing = min([0.5 * min(sizes)] if sizes else [np.inf])
+        spacing = min(spacing, min(t.dx_m, t.dy_m), L0 / 100.0)
+        return int(np.clip(math.ceil(2.0 * L0 / spacing), 100, 2000))
 
     # ------------------------------------------------------------ geometry
     def geometry(self, paths: np.ndarray, ws: Workspace = FRESH) -> np.ndarray:

@@ -265,6 +265,17 @@ class Scene:
             np.maximum(out, self.no_fly_prisms.depth(xyz), out=out)
         return out
 
+    def obstacle_widths(self) -> list[tuple[str, float]]:
+        """(name, width m) of every obstacle: a building's shorter side, a footprint prism's
+        width, a no-fly zone's and a threat's diameter (a threat of radius 0 has none); an
+        obstacle the scene does not name is called by its kind ("a building", …)."""
+        out = [(b.name or "a building", min(b.size_m[:2])) for b in self.buildings]
+        out += [(p.name or "a footprint", p.width_m) for p in self.prisms]
+        out += [(z.name or "a no-fly zone", 2 * z.radius_m) for z in self.no_fly]
+        return out + [
+            (t.name or "a threat", 2 * t.radius_m) for t in self.threats if t.radius_m > 0
+        ]
+
     def building_distance(self, xyz: np.ndarray) -> np.ndarray:
         """(...) signed distance to the nearest building, box or prism (inf when there is none)."""
         out = geometry.buildings_signed_distance(self.buildings, xyz)

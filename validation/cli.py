@@ -47,7 +47,6 @@ from .cli_args import (  # noqa: F401 (re-exported: other modules import them fr
     _parser,
     check_gate_limits,
     parse_wind,
-    scene_vehicle,
     seed_arg,
     whole_arg,
 )
@@ -142,17 +141,13 @@ def check_outputs(args, scene_name: str, out: Path, inputs: dict | None = None) 
     check_output_folder(out, names, temporary)
     read = {p.resolve(): what for p, what in (inputs or {}).items()}
     for n in names:
-        if (out / n).resolve() in read:
+        if what := read.get((out / n).resolve()):
             raise InputError(
-                f"--out {out}: its {n} would overwrite {read[(out / n).resolve()]} "
-                f"({out / n}); give another --out"
+                f"--out {out}: its {n} would overwrite {what} ({out / n}); give another --out"
             )
     if args.junit:
-        if Path(args.junit).resolve() in read:
-            raise InputError(
-                f"--junit {args.junit} would overwrite {read[Path(args.junit).resolve()]}; "
-                "give another file"
-            )
+        if what := read.get(Path(args.junit).resolve()):
+            raise InputError(f"--junit {args.junit} would overwrite {what}; give another file")
         check_output_file(Path(args.junit), "--junit", {out / n: f"its {n}" for n in names})
 
 
@@ -281,9 +276,10 @@ def _command(argv: list[str]) -> int:
         except InputError as exc:
             raise UsageError(f"--sensors: {exc}") if args.sensors is not None else exc from None
         wind = parse_wind(args.wind) if args.wind else None
+        from flightsim.parts import scene_loadout
         from flightsim.vehicles import check_loads
 
-        load = scene_vehicle(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
+        load = scene_loadout(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
         check_loads(load.spec.name)
         if args.describe:  # what the run would fly: the scene, --wind, --sensors, --vehicle
             if not args.quiet:

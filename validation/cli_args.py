@@ -268,31 +268,3 @@ def check_gate_limits(file: str, gates, limits, scene) -> None:
             f"above the ceiling of {ceiling:g} m above ground leaves no height to fly at; give a "
             "clearance below the ceiling"
         )
-
-
-def scene_vehicle(scene, name: str | None = None):
-    """``flightsim.parts.scene_loadout(scene, name)``, with a scene file's ``[vehicle]``
-    payload beyond what its model carries refused naming the file, the key and the fix (an
-    InputError; the scene loader checks the rest of the table)."""
-    from flightsim.parts import DEFAULT_VEHICLE, scene_loadout
-    from flightsim.vehicles import vehicle_spec
-
-    try:
-        return scene_loadout(scene, name)
-    except InputError as exc:
-        choice = getattr(scene, "vehicle", None)
-        if choice is None or not str(exc).startswith("vehicle payload_kg"):
-            raise
-        spec = vehicle_spec(choice.model or DEFAULT_VEHICLE)
-        top = spec.max_payload_kg
-        carries = (
-            f"{spec.name} carries no payload (its MTOW is its mass, {spec.mtow_kg:g} kg); give "
-            "payload_kg = 0"
-            if top <= 0
-            else f"{spec.name} carries at most {top:g} kg (MTOW {spec.mtow_kg:g} kg, "
-            f"{spec.mass_kg:g} kg empty); give payload_kg from 0 to {top:g}"
-        )
-        raise InputError(
-            f"{scene.path or scene.name}: vehicle.payload_kg: {choice.payload_kg!r} kg is too "
-            f"much: {carries} in [vehicle], or a larger model"
-        ) from None

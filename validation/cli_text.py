@@ -106,19 +106,16 @@ def w20_warning(wind) -> str | None:
 
 def thin_warning(scene) -> str | None:
     """One line naming the obstacles narrower than the planner's sample spacing (the cost's
-    samples, 2·|SE| over their number, ``psoba.cost.CostModel.samples``), which the planner may
+    samples, 2·|SE| over their number, ``psoba.cost.CostModel.default_samples``), which the planner may
     pass through unseen; the planned and flown checks measure them between samples too. None
     when there are none."""
     from psoba.cost import CostModel
 
     L0 = math.dist(scene.mission.takeoff_m, scene.mission.landing_m)
-    sizes = [(b.name or "a building", min(b.size_m[:2])) for b in scene.buildings]
-    sizes += [(p.name or "a footprint", p.width_m) for p in scene.prisms]
-    sizes += [(z.name or "a no-fly zone", 2.0 * z.radius_m) for z in scene.no_fly]
-    sizes += [(t.name or "a threat", 2.0 * t.radius_m) for t in scene.threats if t.radius_m > 0]
+    sizes = scene.obstacle_widths()
     if not sizes or L0 <= 0.0:
         return None
-    spacing = 2.0 * L0 / CostModel(scene, 1).samples
+    spacing = 2.0 * L0 / CostModel.default_samples(scene)
     thin = sorted((w, name) for name, w in sizes if w < spacing)
     if not thin:
         return None
@@ -280,6 +277,7 @@ def scene_summary(scene, wind=None, sensors=None) -> str:
     air = scene.airspace
     flown = scene.wind if wind is None else wind
     ceiling = "none" if math.isinf(air.ceiling_agl_m) else f"{air.ceiling_agl_m:g} m above ground"
+    w20, thin = w20_warning(flown), thin_warning(scene)
     rows = [
         f"scene      {scene.name}  ({scene.path})",
         f"           {scene.description}" if scene.description else None,
@@ -300,8 +298,8 @@ def scene_summary(scene, wind=None, sensors=None) -> str:
         f"weather    {describe_wind(scene.wind)}"
         if wind is None
         else f"weather    {describe_wind(wind)} (from --wind; the scene's: {describe_wind(scene.wind)})",
-        f"warning    {w20_warning(flown)}" if w20_warning(flown) else None,
-        f"warning    {thin_warning(scene)}" if thin_warning(scene) else None,
+        f"warning    {w20}" if w20 else None,
+        f"warning    {thin}" if thin else None,
         f"sensors    {describe_sensors(scene, sensors)}" if sensors is not None else None,
         f"direct     {_fmt_km(line.length_m)} straight line ({_fmt_km(line.horizontal_m)} horizontal, {line.climb_m:+.1f} m): "
         f"{_share(line.under_terrain_frac)} of it under the terrain (up to {line.max_depth_m:.1f} m deep), "

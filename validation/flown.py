@@ -24,6 +24,7 @@ from dataclasses import replace
 import numpy as np
 
 from flightsim import atmosphere as air
+from flightsim.atmosphere import density_altitude_m
 from flightsim.exits import TAKEN_OFF_M
 from flightsim.footprint import Footprint, footprint_clearance, highest_terrain
 from flightsim.sim import START_ON_GROUND_M, ExitStatus, FlightLog
@@ -94,14 +95,6 @@ def flight_cause(
     return what, f"{what} at t = {at_s:.1f} s {ending}"
 
 
-def density_altitude_m(rho_kg_m3: float) -> float:
-    """The height (m above sea level, geometric) at which the standard atmosphere has this
-    density (the inverse of ``flightsim.atmosphere.density_kg_m3`` with no offset, below 11 km)."""
-    rho0, n = air.P0_PA / (air.R_AIR * air.T0_K), air.G0 / (air.R_AIR * air.LAPSE_K_M) - 1.0
-    h = air.T0_K / air.LAPSE_K_M * (1.0 - (rho_kg_m3 / rho0) ** (1.0 / n))  # geopotential
-    return h * air.EARTH_RADIUS_M / (air.EARTH_RADIUS_M - h)
-
-
 def thrust_phrase(scene: Scene, log: FlightLog, finite: np.ndarray, onset: int) -> str:
     """``, its thrust at its limit (…)`` when the collective was at its thrust cap
     (``FlightLog.thrust_capped``) over most of the run-up to an early end: from ``onset`` (the
@@ -165,7 +158,7 @@ def check_start_clear(scene: Scene, fp: Footprint) -> None:
         return
     xy = np.array([m.start_m[:2]])
     rise = float(highest_terrain(t, xy, fp.rotor_radius_m)[0] - t.height(xy)[0])
-    below = max(fp.gear_below(1.0, 0.0), fp.rotor_below(1.0, 0.0))  # level: the gear's feet
+    below = fp.gear_drop_m  # level, the gear is the lowest point (flown_required_clearance)
     if m.start_agl_m - below < rise:
         raise InputError(
             f"the start is {m.start_agl_m:g} m above the ground, but the ground rises "
