@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import CLI_SCENE
 
 from flightsim.parts import make_vehicle, scene_loadout
 from psoba.planner import PlanParams
@@ -15,22 +16,7 @@ from validation.flown import density_altitude_m, flown_required_clearance, goal_
 from validation.pipeline import judge, run
 
 # a flat scene, the start on the ground, the goal 10 m above it
-FLAT = """
-name = "{name}"
-[terrain]
-extent = [200.0, 200.0]
-cell = 2.0
-base = {base}
-[mission]
-start = [20.0, 20.0, 0.0]
-goal = [180.0, 170.0, 10.0]
-cruise_speed = 5.0
-[airspace]
-ceiling_agl = 60.0
-min_clearance = 3.0
-[sensors]
-profile = "ideal"
-"""
+FLAT = CLI_SCENE.replace('name = "base"', 'name = "{name}"').replace("base = 0.0", "base = {base}")
 # the same on a plateau 8800 m high at 50 °C, with the heavy vehicle at its full payload: the
 # collective at its thrust cap cannot lift it more than a few metres
 PLATEAU = (

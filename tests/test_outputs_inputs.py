@@ -6,6 +6,7 @@ import json
 from types import SimpleNamespace
 
 import numpy as np
+from conftest import CLI_SCENE
 
 from validation.cli import main
 from validation.dossier_provenance import input_files
@@ -99,28 +100,8 @@ def test_junit_onto_an_input_is_refused(tmp_path, capsys):
 def test_a_start_over_a_slope_too_low_to_clear_it_is_refused(write_scene, tmp_path, capsys):
     # 0.31 m above a 46° slope: above the 0.3 m of a ground start, so the flight would begin
     # hovering there, but the ground rises 0.37 m within the F450's rotor radius
-    scene = write_scene(
-        """
-        name = "slope"
-        [terrain]
-        extent = [200.0, 200.0]
-        cell = 2.0
-        base = 0.0
-        [[terrain.peaks]]
-        center = [20.0, 120.0]
-        height = 150.0
-        spread = [1000.0, 120.0]
-        [mission]
-        start = [20.0, 20.0, 0.31]
-        goal = [180.0, 170.0, 10.0]
-        cruise_speed = 5.0
-        [airspace]
-        ceiling_agl = 60.0
-        min_clearance = 3.0
-        [sensors]
-        profile = "ideal"
-        """
-    )
+    slope = "[[terrain.peaks]]\ncenter = [20.0, 120.0]\nheight = 150.0\nspread = [1000.0, 120.0]\n"
+    scene = write_scene(CLI_SCENE.replace("[20.0, 20.0, 0.0]", "[20.0, 20.0, 0.31]") + slope)
     argv = ["--scene", str(scene), "--pop", "6", "--iterations", "2", "--replan", "0"]
     assert main([*argv, "--no-recording", "--quiet", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
