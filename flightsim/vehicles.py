@@ -50,6 +50,9 @@ class VehicleSpec:
     gains: Gains
     limits: Limits = field(default_factory=Limits)
     sources: str = ""
+    # the maker's service ceiling: the highest altitude above sea level it may fly at (m; inf
+    # when none is published)
+    service_ceiling_m: float = math.inf
     # the physics rate (Hz): the coarsest step at which halving it changes the tracking, the
     # step responses and the checks by less than benchmarks/flight_rate.py's tolerances, and the
     # lowest the vehicle may be flown at (docs/design.md, "The flight loop")
@@ -64,6 +67,11 @@ class VehicleSpec:
             label=f"vehicle {self.name}",
         )  # fmt: skip
         require_numbers(self, ["max_payload_kg"], label=f"vehicle {self.name}")
+        if not self.service_ceiling_m > 0.0:  # inf: none published
+            raise InputError(
+                f"vehicle {self.name}: service_ceiling_m = {self.service_ceiling_m!r} is not a "
+                "positive number of metres"
+            )
 
     @property
     def mtow_kg(self) -> float:
@@ -86,7 +94,12 @@ class VehicleSpec:
             "max_rate_deg_s": self.max_rate_deg_s,
             "max_yaw_rate_deg_s": self.max_yaw_rate_deg_s,
             "max_wind_mps": self.max_wind_mps,
-        }
+        } | ({"service_ceiling_m": self.service_ceiling_m} if self.has_ceiling else {})
+
+    @property
+    def has_ceiling(self) -> bool:
+        """Whether the maker publishes a service ceiling (``service_ceiling_m``)."""
+        return math.isfinite(self.service_ceiling_m)
 
 
 @dataclass(frozen=True)
@@ -249,6 +262,7 @@ _register(
             descent_max_mps=5.0,
         ),
         sources="DJI Matrice 300 RTK spec and Payload-SDK pages; drag, motor and inertia estimated",
+        service_ceiling_m=5000.0,  # with its standard 2110 propellers
         # benchmarks/flight_rate.py: 200 Hz against 400 Hz within every tolerance. The 100 Hz
         # loops need a whole number of steps: at 250 Hz the position loop ran at 125 Hz on the
         # 100 Hz reference, and its 25 Hz beat shook the motors (6 % more energy)

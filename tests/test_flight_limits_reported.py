@@ -49,7 +49,11 @@ def _by_id(outcome) -> dict:
 
 
 def test_a_vehicle_without_the_thrust_to_climb_is_said_to_be_at_its_thrust_limit(tmp_path):
-    o = run(_scene(tmp_path, PLATEAU), "psoba", 1, FEW)
+    scene = _scene(tmp_path, PLATEAU)
+    # above the maker's 5000 m service ceiling, which a gates file's [limits] lifts here (as for
+    # high-altitude propellers): what the physics then gives is the point
+    lim = FlyLimits.for_vehicle(scene_loadout(scene).spec, max_altitude_amsl_m=10000.0)
+    o = run(scene, "psoba", 1, FEW, limits=lim)
     flight = o.report["flight"]
     assert flight["terminated"] and not flight["reached_goal"]
     assert flight["thrust_limit_frac"] > 0.8, flight["thrust_limit_frac"]

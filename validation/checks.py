@@ -37,7 +37,7 @@ from typing import Literal
 import numpy as np
 
 from psoba import geometry
-from psoba.errors import require_in
+from psoba.errors import InputError, require_in
 from psoba.manoeuvre import (
     node_points,
     pitch_angles,
@@ -57,6 +57,7 @@ CHECKS: dict[str, str] = {
     "plan_feasible": "plan feasible",
     "planned_terrain_clearance": "planned terrain clearance",
     "planned_ceiling": "planned altitude under the ceiling",
+    "planned_service_ceiling": "planned altitude under the service ceiling",
     "planned_building_distance": "planned distance to buildings",
     "planned_no_fly_distance": "planned distance to no-fly zones",
     "planned_threat_distance": "planned distance to threats",
@@ -68,6 +69,7 @@ CHECKS: dict[str, str] = {
     "flight_finite": "no NaN in the flight",
     "flown_terrain_clearance": "flown terrain clearance",
     "flown_ceiling": "flown altitude under the ceiling",
+    "flown_service_ceiling": "flown altitude under the service ceiling",
     "flown_building_distance": "flown distance to buildings",
     "flown_no_fly_distance": "flown distance to no-fly zones",
     "flown_threat_distance": "flown distance to threats",
@@ -185,6 +187,7 @@ LIMIT_RANGES: dict[str, tuple[float, float]] = {
     "goal_tolerance_m": (0.0, 1000.0),
     "min_battery_reserve_frac": (0.0, 1.0),
     "max_wind_mps": (0.0, 100.0),
+    "max_altitude_amsl_m": (0.0, 10000.0),
 }
 # the limits that are the vehicle's (flightsim.vehicles.VehicleSpec): FlyLimits.for_vehicle
 VEHICLE_LIMITS = {
@@ -194,12 +197,15 @@ VEHICLE_LIMITS = {
     "max_climb_mps": "max_climb_mps",
     "max_descent_mps": "max_descent_mps",
     "max_wind_mps": "max_wind_mps",
+    "max_altitude_amsl_m": "service_ceiling_m",  # inf (none published): None
 }
 
 
 @dataclass(frozen=True)
 class FlyLimits:
-    """The limits the checks apply. ``None`` takes the scene's value (clearance, ceiling)."""
+    """The limits the checks apply. ``None`` takes the scene's value (clearance, ceiling);
+    ``max_altitude_amsl_m``, the vehicle's service ceiling above sea level, is None without one
+    (no check)."""
 
     min_clearance_m: float | None = None
     ceiling_agl_m: float | None = None
@@ -218,18 +224,20 @@ class FlyLimits:
     goal_tolerance_m: float = 2.0
     min_battery_reserve_frac: float = 0.25
     max_wind_mps: float = 10.0
+    max_altitude_amsl_m: float | None = None
 
     @classmethod
     def for_vehicle(cls, spec, **overrides) -> FlyLimits:
         """The limits with the vehicle's own (``VEHICLE_LIMITS``) from its spec, then
         ``overrides``."""
         own = {k: getattr(spec, v) for k, v in VEHICLE_LIMITS.items()}
+        own = {k: v if math.isfinite(v) else None for k, v in own.items()}
         return cls(**(own | overrides))
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if v is None and f.name in ("min_clearance_m", "ceiling_agl_m"):
+            if v is None and f.name in ("min_clearance_m", "ceiling_agl_m", "max_altitude_amsl_m"):
                 continue
             low, high = LIMIT_RANGES[f.name]
             require_in(v, f"limit {f.name}", low, high)
@@ -255,6 +263,21 @@ def _max_check(key, values, limit, unit, pts, times=None, detail="", extra=None)
 def _min_check(key, values, limit, unit, pts, times=None, detail="", extra=None) -> CheckResult:
     v, where, when = _worst(values, pts, times, largest=False)
     return check(key, v >= limit - 1e-6, v, limit, unit, "min", where, when, detail, extra)
+
+
+def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
+    """Refuse (InputError) a mission whose start or goal (or the points its path climbs to
+    above them) lies above the vehicle's service ceiling (``FlyLimits.max_altitude_amsl_m``):
+    no flight from or to it keeps under the ceiling."""
+    top, m = lim.max_altitude_amsl_m, scene.mission
+    for what, a, b in (("start", m.start_m, m.takeoff_m), ("goal", m.goal_m, m.landing_m)):
+        z = max(a[2], b[2])
+        if top is not None and z > top:
+            raise InputError(
+                f"the mission's {what} reaches {z:g} m above sea level, above the {vehicle}'s "
+                f"service ceiling of {top:g} m (max_altitude_amsl_m): no flight to or from it "
+                "stays under the ceiling; choose a vehicle rated higher"
+            )
 
 
 # ------------------------------------------------------------------ geometry
@@ -301,6 +324,10 @@ def plan_checks(scene: Scene, plan: Plan, lim: FlyLimits) -> list[CheckResult]:
         ),
         _max_check("planned_ceiling", clear, ceiling, "m AGL", c),
     ]
+    if lim.max_altitude_amsl_m is not None:
+        out.append(
+            _max_check("planned_service_ceiling", c[:, 2], lim.max_altitude_amsl_m, "m AMSL", c)
+        )
     out += _obstacle_checks("planned", scene, c, None, lim.obstacle_margin_m, between=True)
     out += manoeuvre_checks(scene, plan, lim)
     return out

@@ -283,7 +283,7 @@ def _command(argv: list[str]) -> int:
         check_loads(load.spec.name)
         if args.describe:  # what the run would fly: the scene, --wind, --sensors, --vehicle
             if not args.quiet:
-                print(scene_summary(scene, wind, sensors))
+                print(scene_summary(scene, wind, sensors, load))
             return EXIT_OK
         params = PlanParams(
             n_nodes=args.nodes,
@@ -293,7 +293,7 @@ def _command(argv: list[str]) -> int:
             constraints=args.constraints,
         )
         node_count(scene, params)  # too many nodes for the route: refused before anything is made
-        from .checks import FlyLimits
+        from .checks import FlyLimits, require_ceiling
         from .dossier_provenance import command_line
         from .gates import (
             check_baseline,
@@ -311,6 +311,7 @@ def _command(argv: list[str]) -> int:
             check_gate_limits(args.gates, gates, limits, scene)
         require_charge(load, limits)  # a take-off charge at or below the reserve: refused
         require_cruise(scene, load)  # a cruise above the vehicle's top speed: refused
+        require_ceiling(scene, limits, load.spec.name)  # an end above its service ceiling
         base_probe = {"scene": {"name": scene.name}}
         baseline = load_baseline(args.baseline, base_probe) if args.baseline else None
         tolerances = gates.tolerances if (gates and gates.tolerances) else None
@@ -323,7 +324,7 @@ def _command(argv: list[str]) -> int:
             _probe(Path(args.junit), "--junit")  # a folder that cannot really be written in
         stage = staging(out)
         if not args.quiet:
-            print(scene_summary(scene, wind, sensors))
+            print(scene_summary(scene, wind, sensors, load))
         bars = _Bars(not args.quiet)
         outcome = replan_run(args, scene, params, wind, limits, load, sensors, bars)
         bars.close()

@@ -218,11 +218,12 @@ def campaign_main(argv: list[str]) -> int:
     if args.fly:  # the scene's vehicle and its charge, as every run would refuse them
         from flightsim.parts import scene_loadout
 
-        from .checks import FlyLimits
+        from .checks import FlyLimits, require_ceiling
 
         load = scene_loadout(scene)
         require_charge(load, FlyLimits.for_vehicle(load.spec))
         require_cruise(scene, load)
+        require_ceiling(scene, FlyLimits.for_vehicle(load.spec), load.spec.name)
     algs = tuple(a.strip().lower() for a in args.algorithms.split(",") if a.strip())
     spec = campaign.CampaignSpec(
         args.scene,

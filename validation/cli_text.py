@@ -8,23 +8,10 @@ from collections.abc import Sequence
 
 # 16 compass points, clockwise from north
 COMPASS = (
-    "north",
-    "north-northeast",
-    "northeast",
-    "east-northeast",
-    "east",
-    "east-southeast",
-    "southeast",
-    "south-southeast",
-    "south",
-    "south-southwest",
-    "southwest",
-    "west-southwest",
-    "west",
-    "west-northwest",
-    "northwest",
-    "north-northwest",
-)
+    "north", "north-northeast", "northeast", "east-northeast", "east", "east-southeast",
+    "southeast", "south-southeast", "south", "south-southwest", "southwest", "west-southwest",
+    "west", "west-northwest", "northwest", "north-northwest",
+)  # fmt: skip
 
 # The low-altitude turbulence flown (flightsim.turbulence) is set by W20, the mean wind at 20 ft
 # above ground, alone: σ_w = 0.1·W20. The scene's Milspec severity 1–7 only turns it on (below
@@ -257,9 +244,10 @@ def describe_sensors(scene, profile) -> str:
     return f"{profile.name}: {profile.description} ({where})"
 
 
-def scene_summary(scene, wind=None, sensors=None) -> str:
+def scene_summary(scene, wind=None, sensors=None, load=None) -> str:
     """A short, honest description of a scene, for people; ``wind`` is the weather flown when the
-    command line replaces the scene's; ``sensors`` the sensor profile flown."""
+    command line replaces the scene's; ``sensors`` the sensor profile flown; ``load`` the vehicle
+    (``flightsim.vehicles.Loadout``)."""
     import numpy as np
 
     from psoba.gis import grid_north_text, place_text
@@ -294,6 +282,7 @@ def scene_summary(scene, wind=None, sensors=None) -> str:
         f"goal       ({m.goal_m[0]:.1f}, {m.goal_m[1]:.1f}) m, ground {m.goal_m[2] - m.goal_agl_m:.1f} m, {m.goal_agl_m:g} m above it"
         + (f"; {place_text(t, m.goal_m)}" if place_text(t, m.goal_m) else ""),
         f"airspace   ceiling {ceiling}, minimum clearance {air.min_clearance_m:g} m, cruise {m.cruise_speed_mps:g} m/s",
+        f"vehicle    {describe_vehicle(load)}" if load is not None else None,
         f"obstacles  {len(scene.buildings) + len(scene.building_prisms)} building(s), {len(scene.no_fly) + len(scene.no_fly_prisms)} no-fly zone(s), {len(scene.threats)} threat source(s)",
         f"weather    {describe_wind(scene.wind)}"
         if wind is None
@@ -307,6 +296,16 @@ def scene_summary(scene, wind=None, sensors=None) -> str:
         f"{line.in_threats_m:.1f} m inside threat radii",
     ]
     return "\n".join(r for r in rows if r is not None)
+
+
+def describe_vehicle(load) -> str:
+    """The vehicle flown in one line: its name, masses, charge and service ceiling."""
+    s = load.spec
+    top = f"{s.service_ceiling_m:g} m above sea level" if s.has_ceiling else "none published"
+    return (
+        f"{s.name}, {s.description}; flown at {load.mass_kg:g} kg with {load.payload_kg:g} kg "
+        f"of payload, pack at {100 * load.battery_soc:g} %; service ceiling {top}"
+    )
 
 
 def _share(frac: float) -> str:

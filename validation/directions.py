@@ -26,6 +26,7 @@ DIRECTIONS: dict[str, str] = {
     "*.flight_time_s": EITHER,
     "*.min_terrain_clearance_m": HIGHER,
     "*.min_obstacle_clearance_m": HIGHER,
+    "*.max_altitude_amsl_m": LOWER,
     "*.max_path_pitch_deg": LOWER,
     "*.max_path_turn_deg": LOWER,
     "*.max_tilt_deg": LOWER,

@@ -260,6 +260,9 @@ def flight_checks(
         )
         add(c, margin, frac)
         add(_max_check("flown_ceiling", clear, ceiling, "m AGL", pf, tf), clear, ceiling)
+        if (top := lim.max_altitude_amsl_m) is not None:  # the vehicle's, above sea level
+            z = pf[:, 2]
+            add(_max_check("flown_service_ceiling", z, top, "m AMSL", pf, tf), z, top)
         obstacles = _obstacle_checks(
             "flown", scene, pf, tf, lim.obstacle_margin_m, True, fp.rotor_radius_m
         )

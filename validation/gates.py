@@ -67,6 +67,7 @@ REPORT_METRICS: tuple[str, ...] = (
     "flight.duration_s",
     "flight.min_terrain_clearance_m",
     "flight.min_obstacle_clearance_m",
+    "flight.max_altitude_amsl_m",
     "flight.max_path_pitch_deg",
     "flight.max_path_turn_deg",
     "flight.max_tilt_deg",

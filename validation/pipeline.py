@@ -13,8 +13,7 @@ estimate; the checks judge the true state. The profile is the command line's, el
 A flight may last ``psoba.scene.MAX_FLIGHT_S`` (an hour): a reference that would take longer is
 refused before it is flown (:func:`flight_reference`, an InputError: exit 2 at the command line).
 
-The report's fields are described in ``docs/design.md`` ("report.json"). Its ``format``
-is 2; what changed from format 1:
+The report's fields are described in docs/design.md ("report.json"). Its ``format`` is 2; from 1:
     - every entry of ``checks`` has an ``id``, its stable name (``checks.CHECKS``; the display
       ``name`` may change, the id does not), and ``extra``, the check's further numbers by name
       (``cross_track``: ``rms``, m); the entries of ``gates`` have an ``id`` made from their name;
@@ -68,6 +67,7 @@ from .checks import (
     check,
     flight_checks,
     plan_checks,
+    require_ceiling,
     verdict,
 )
 from .cli_text import flight_height_agl, turbulence_figures
@@ -199,6 +199,7 @@ def run(
     load = vehicle or scene_loadout(scene)
     require_charge(load, limits or FlyLimits.for_vehicle(load.spec))  # before planning too
     require_cruise(scene, load)
+    require_ceiling(scene, limits or FlyLimits.for_vehicle(load.spec), load.spec.name)
     t = time.perf_counter()
     p = plan(scene, algorithm, params, rng=seed, callback=plan_progress)
     plan_s = time.perf_counter() - t
@@ -333,6 +334,7 @@ def build_report(o: Outcome) -> dict[str, Any]:
             "duration_s": _num(log.duration_s),
             "min_terrain_clearance_m": val("flown_terrain_clearance", "centre_min_m"),
             "min_obstacle_clearance_m": _num(min(obstacle)) if obstacle else None,
+            "max_altitude_amsl_m": _num(float(np.nanmax(log.pos[:, 2]))) if len(log.t) else None,
             "max_path_pitch_deg": val("path_pitch"),
             "max_path_turn_deg": val("path_turn"),
             "max_tilt_deg": val("flown_tilt"),
@@ -361,9 +363,7 @@ def build_report(o: Outcome) -> dict[str, Any]:
             "mean_wind_mps": [_num(v) for v in log.wind.mean(axis=0)] if len(log.t) else None,
             "cruise_speed_mps": _num(log.reference.limits.cruise_mps),
             "wall_time_s": _num(log.wall_time_s),
-            "real_time_factor": _num(log.duration_s / log.wall_time_s)
-            if log.wall_time_s > 0
-            else None,
+            "real_time_factor": _num(log.duration_s / log.wall_time_s) if log.wall_time_s else None,
         }
     m = sc.mission
     out = {

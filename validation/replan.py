@@ -154,12 +154,13 @@ def replanned(
     from flightsim.parts import scene_loadout
     from flightsim.trajectory import SpeedLimits
 
-    from .checks import FlyLimits
+    from .checks import FlyLimits, require_ceiling
     from .pipeline import judge, require_charge, require_cruise
 
     vehicle = vehicle or scene_loadout(scene)
     require_charge(vehicle, limits or FlyLimits.for_vehicle(vehicle.spec))  # before planning
     require_cruise(scene, vehicle)
+    require_ceiling(scene, limits or FlyLimits.for_vehicle(vehicle.spec), vehicle.spec.name)
     params = params or PlanParams()
     setup = Setup(scene, params, float(scene.mission.cruise_speed_mps))
     attempts: list[Attempt] = []

@@ -1,0 +1,106 @@
+"""The vehicle's service ceiling: the highest altitude above sea level its maker lets it fly
+(the M300 class: 5000 m on its standard propellers), judged on the plan and the flight, and a
+mission whose ends lie above it refused before anything is planned."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from flightsim.sim import FlightConfig, fly_scene
+from flightsim.trajectory import timed_reference
+from flightsim.vehicles import VEHICLES
+from psoba.errors import InputError
+from psoba.planner import PlanParams, plan
+from psoba.scene import Wind, load_scene
+from validation.checks import FlyLimits, plan_checks, require_ceiling
+from validation.cli import main
+from validation.flown import flight_checks
+
+HIGH = """
+name = "high"
+[terrain]
+extent = [400.0, 300.0]
+cell = 10.0
+base = BASE
+[mission]
+start = [20.0, 150.0, 0.0]
+goal = [380.0, 150.0, 0.0]
+[airspace]
+min_clearance = 20.0
+ceiling_agl = 80.0
+[vehicle]
+model = "m300class"
+[sensors]
+profile = "ideal"
+"""
+
+
+def test_the_ceiling_is_the_makers_and_none_without_a_published_one():
+    m300, f450 = VEHICLES["m300class"], VEHICLES["f450"]
+    assert m300.service_ceiling_m == 5000.0 and m300.limits_dict()["service_ceiling_m"] == 5000.0
+    assert FlyLimits.for_vehicle(m300).max_altitude_amsl_m == 5000.0
+    assert math.isinf(f450.service_ceiling_m) and "service_ceiling_m" not in f450.limits_dict()
+    assert FlyLimits.for_vehicle(f450).max_altitude_amsl_m is None
+    assert FlyLimits().max_altitude_amsl_m is None
+    for bad in (0.0, -5.0, math.nan):
+        with pytest.raises(InputError, match="service_ceiling_m"):
+            replace(m300, service_ceiling_m=bad)
+    with pytest.raises(InputError, match="max_altitude_amsl_m"):
+        FlyLimits(max_altitude_amsl_m=20000.0)
+
+
+def test_the_plan_and_the_flight_are_judged_against_it(write_scene):
+    scene = load_scene(write_scene(HIGH.replace("BASE", "100.0")))
+    p = plan(scene, "psoba", PlanParams(pop=10, iterations=5), rng=0)
+    top = float(p.curve[:, 2].max())
+    assert top > 120.0  # at least the 20 m clearance over the 100 m ground
+    below, above = (
+        FlyLimits(max_altitude_amsl_m=top + 1.0),
+        FlyLimits(max_altitude_amsl_m=top - 1.0),
+    )
+    by = {c.id: c for c in plan_checks(scene, p, below)}
+    c = by["planned_service_ceiling"]
+    assert c.passed and c.value == top and c.limit == top + 1.0 and c.unit == "m AMSL"
+    c = {c.id: c for c in plan_checks(scene, p, above)}["planned_service_ceiling"]
+    assert not c.passed and c.where[2] == top
+    # without a ceiling (the F450: none published) there is no such check
+    assert "planned_service_ceiling" not in {c.id for c in plan_checks(scene, p, FlyLimits())}
+
+    line = np.array([[20.0, 150.0, 130.0], [380.0, 150.0, 130.0]])
+    log = fly_scene(scene, timed_reference(line), Wind(), seed=0, config=FlightConfig(log_hz=50.0))
+    flown = float(log.pos[:, 2].max())
+    for lim, ok in ((flown + 0.5, True), (flown - 0.5, False)):
+        checks = {c.id: c for c in flight_checks(scene, log, FlyLimits(max_altitude_amsl_m=lim))}
+        c = checks["flown_service_ceiling"]
+        assert c.passed is ok and c.value == flown and c.when is not None, c
+    assert "flown_service_ceiling" not in {c.id for c in flight_checks(scene, log, FlyLimits())}
+
+
+def test_a_mission_ending_above_the_ceiling_is_refused_with_one_line(write_scene, tmp_path, capsys):
+    path = write_scene(HIGH.replace("BASE", "4990.0"))  # ground 4990 m: the goal's climb above
+    scene = load_scene(path)
+    with pytest.raises(InputError, match="above the m300class's service ceiling of 5000 m"):
+        require_ceiling(scene, FlyLimits.for_vehicle(VEHICLES["m300class"]), "m300class")
+    require_ceiling(scene, FlyLimits.for_vehicle(VEHICLES["f450"]), "f450")  # none: flown
+    out = tmp_path / "o"
+    assert main(["--scene", str(path), "--out", str(out), "--no-recording"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "service ceiling" in err and "Traceback" not in err
+    assert not out.exists()
+    assert main(["--scene", str(path), "--out", str(out), "--vehicle", "f450",
+                 "--pop", "10", "--iterations", "5", "--replan", "0", "--no-recording"]) in (0, 1)  # fmt: skip
+    assert (out / "report.json").exists()
+
+
+def test_the_summary_names_the_vehicle_flown_and_its_ceiling(write_scene, capsys):
+    path = write_scene(HIGH.replace("BASE", "100.0"))
+    assert main(["--scene", str(path), "--describe"]) == 0
+    line = [r for r in capsys.readouterr().out.splitlines() if r.startswith("vehicle ")]
+    assert len(line) == 1 and line[0].split()[1] == "m300class,", line
+    assert "flown at 6.3 kg with 0 kg of payload" in line[0]
+    assert line[0].endswith("service ceiling 5000 m above sea level")
+    assert main(["--scene", str(path), "--describe", "--vehicle", "f450"]) == 0
+    out = capsys.readouterr().out
+    assert "vehicle    f450, " in out and "service ceiling none published" in out
