@@ -10,8 +10,9 @@ Sensors: the controller flies on what a sensor profile (``flightsim.sensors``) l
 estimate; the checks judge the true state. The profile is the command line's, else the scene's
 ``[sensors] profile``, else ``standard`` (:func:`scene_sensors`); ``ideal`` is the true state.
 
-A flight may last ``psoba.scene.MAX_FLIGHT_S`` (an hour): a reference that would take longer is
-refused before it is flown (:func:`flight_reference`, an InputError: exit 2 at the command line).
+A flight may last ``psoba.scene.MAX_FLIGHT_S`` (an hour): a longer reference is refused before
+it is flown (:func:`flight_reference`, an InputError: exit 2). The plan is made to the limits the
+checks apply where they are stricter than the scene's (``validation.replan.planned_with``).
 
 The report's fields are described in docs/design.md ("report.json"). Its ``format`` is 2; from 1:
     - every entry of ``checks`` has an ``id``, its stable name (``checks.CHECKS``; the display
@@ -20,17 +21,15 @@ The report's fields are described in docs/design.md ("report.json"). Its ``forma
     - ``flight.crashed`` is true only for a crash (into the terrain or a building); before, it
       was true for any early end. A loss of control has its own ``flight.loss_of_control``;
       ``flight.terminated`` still covers every early end (crash, loss of control, divergence);
-    - ``vehicle``: the vehicle flown (``model``, ``mass_kg``, ``payload_kg``, the pack, the
-      maker's limits used); ``flight.energy_used_Wh``, ``flight.battery_remaining_frac``,
-      ``flight.min_battery_voltage_V``: its pack over the flight;
+    - ``vehicle``: the vehicle flown (``model``, masses, the pack, the maker's limits used);
+      ``flight.energy_used_Wh``, ``battery_remaining_frac``, ``min_battery_voltage_V``: its pack;
     - ``flight.mean_wind_mps``: the mean wind (the grid's x, y, z, m/s, turbulence included) the vehicle met;
     - ``weather.temperature_c``: the air at the take-off point; ``flight.battery_temperature_c``
       and ``flight.battery_takeoff_temperature_c``: the pack's cells at landing and take-off;
     - ``scene.path`` of a built-in scene is its place in the package (``psoba/scenes/paper.toml``),
       the same on every machine, not the absolute path of the installed file;
-    - ``sensors``: the sensor profile flown (``SensorProfile.report()``: its figures and the
-      datasheets they come from); ``flight.navigation``: the navigation filter's errors and
-      consistency (``FlightLog.nav_summary()``; ``null`` for the ``ideal`` profile);
+    - ``sensors``: the sensor profile flown (``SensorProfile.report()``, with its datasheets);
+      ``flight.navigation``: the filter's errors and consistency (``null`` on ``ideal``);
     - the report is built from the checks' ids and fields (format 1 found checks by their
       display names and read the RMS cross-track back out of a ``detail`` text, rounded to
       1 mm; ``flight.rms_cross_track_m`` now has full precision); every metric key of format 1
@@ -73,6 +72,7 @@ from .checks import (
 from .cli_text import flight_height_agl, turbulence_figures
 from .dossier_provenance import provenance
 from .flown import check_start_clear, cut_short
+from .replan import planned_with
 
 REPORT_FORMAT = 2
 DEFAULT_SENSORS = "standard"  # the profile of a scene that names none
@@ -93,8 +93,7 @@ class Outcome:
     timings_s: dict[str, float] = field(default_factory=dict)
     vehicle: Loadout | None = None
     sensors: SensorProfile | None = None
-    # dispersed flights (validation.dispersions): their Robustness, or, for a replayed
-    # flight, which one it is and its conditions (report.json's "dispersion")
+    # dispersed flights' Robustness, or a replayed one's conditions (report.json's "dispersion")
     robustness: Any = None
     dispersion: dict[str, Any] | None = None
     # the plans flown when replanning (validation.replan.Attempt): report.json's "attempts"
@@ -106,9 +105,8 @@ class Outcome:
 
 
 def scene_sensors(scene: Scene, name: str | None = None) -> SensorProfile:
-    """The sensor profile a flight of ``scene`` flies on: ``name`` (the command line's), else the
-    scene's ``[sensors] profile``, else ``standard``. An unknown name is an InputError naming the
-    known profiles (and, for the scene's, the file and the key)."""
+    """The sensor profile flown: ``name`` (the command line's), else the scene's ``[sensors]
+    profile``, else ``standard``; an unknown name is an InputError naming the known ones."""
     if name is not None:
         return sensor_profile(name)
     own = scene.sensors.profile
@@ -197,11 +195,13 @@ def run(
     the sensor profile or its name (default: the scene's, :func:`scene_sensors`)."""
     profile = _profile(scene, sensors)  # an unknown name is refused before planning
     load = vehicle or scene_loadout(scene)
-    require_charge(load, limits or FlyLimits.for_vehicle(load.spec))  # before planning too
+    lim = limits or FlyLimits.for_vehicle(load.spec)
+    require_charge(load, lim)  # before planning too
     require_cruise(scene, load)
-    require_ceiling(scene, limits or FlyLimits.for_vehicle(load.spec), load.spec.name)
+    require_ceiling(scene, lim, load.spec.name)
+    ps, pp = planned_with(scene, params or PlanParams(), lim)  # to the limits it is judged by
     t = time.perf_counter()
-    p = plan(scene, algorithm, params, rng=seed, callback=plan_progress)
+    p = plan(ps, algorithm, pp, rng=seed, callback=plan_progress)
     plan_s = time.perf_counter() - t
     o = judge(
         scene, p, seed, wind, limits, speed, flight, flight_progress, load, profile, sensor_seed

@@ -32,8 +32,9 @@ from typing import Any
 import numpy as np
 
 from psoba.planner import Plan, PlanParams, plan
+from psoba.scene import Scene
 
-from .replan_changes import Setup, change, failures_of
+from .replan_changes import Setup, _lift, change, failures_of
 
 DEFAULT_REPLAN = 3
 FLIGHT_ONLY = ("cruise_speed",)  # changes of how a path is flown, not of the path
@@ -134,6 +135,27 @@ def _same_path(attempts: list[Attempt], p: Plan, setup) -> int | None:
     return None
 
 
+def planned_with(scene: Scene, params: PlanParams, lim) -> tuple[Scene, PlanParams]:
+    """The scene and parameters a first plan is made with: the scene's and the planner's own
+    limits, tightened to the checks' (``FlyLimits``, a gates file's ``[limits]``) where those
+    are stricter (a lower ceiling, a larger clearance or obstacle margin, a tighter turn or
+    pitch, a longer minimum segment), so that the plan is made to the limits it is judged by."""
+    air, cp = scene.airspace, params.cost
+    if lim.ceiling_agl_m is not None and lim.ceiling_agl_m < air.ceiling_agl_m:
+        scene = replace(scene, airspace=replace(air, ceiling_agl_m=lim.ceiling_agl_m))
+    if lim.min_clearance_m is not None and lim.min_clearance_m > air.min_clearance_m:
+        scene = _lift(scene, lim.min_clearance_m)
+    keys = ("max_turn_deg", "max_pitch_deg")
+    tight = {k: getattr(lim, k) for k in keys if getattr(lim, k) < getattr(cp, k)}
+    if lim.min_segment_m > cp.min_segment_m:
+        tight["min_segment_m"] = lim.min_segment_m
+    if tight:
+        params = replace(params, cost=replace(cp, **tight))
+    if lim.obstacle_margin_m > params.margin_m:
+        params = replace(params, obstacle_margin_m=lim.obstacle_margin_m)
+    return scene, params
+
+
 def replanned(
     scene,
     algorithm,
@@ -158,11 +180,12 @@ def replanned(
     from .pipeline import judge, require_charge, require_cruise
 
     vehicle = vehicle or scene_loadout(scene)
-    require_charge(vehicle, limits or FlyLimits.for_vehicle(vehicle.spec))  # before planning
+    lim = limits or FlyLimits.for_vehicle(vehicle.spec)
+    require_charge(vehicle, lim)  # before planning
     require_cruise(scene, vehicle)
-    require_ceiling(scene, limits or FlyLimits.for_vehicle(vehicle.spec), vehicle.spec.name)
-    params = params or PlanParams()
-    setup = Setup(scene, params, float(scene.mission.cruise_speed_mps))
+    require_ceiling(scene, lim, vehicle.spec.name)
+    # the first plan to the limits it is judged by (a gates file's, where they are stricter)
+    setup = Setup(*planned_with(scene, params or PlanParams(), lim), scene.mission.cruise_speed_mps)
     attempts: list[Attempt] = []
     outcomes = []
     history: list[dict] = []
