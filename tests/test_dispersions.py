@@ -137,6 +137,20 @@ def test_payload_charge_and_sensors_follow_their_stated_distributions():
     assert rtk == {"rtk", "standard", "degraded"}
 
 
+def test_no_charge_at_or_below_the_landing_reserve_is_drawn():
+    """The preflight refuses a pack at or below the reserve (no flight could land above it); a
+    dispersed take-off is not made with one either."""
+    low = Loadout(vehicle_spec("f450"), battery_soc=0.30)
+    d = Dispersion.around(Wind(), low, "ideal", seed=3, reserve=0.25)
+    assert d.soc_range == (0.25, 0.30)
+    soc = np.array([c.battery_soc for c in draws(d, 300)])
+    assert soc.min() > 0.25 and soc.max() <= 0.30
+    assert stats.kstest(soc, stats.uniform(0.25, 0.05).cdf).pvalue > 1e-3
+    assert "above the 0.25 landing reserve" in d.distributions()["battery_soc"]["rule"]
+    # without a reserve given, the nominal less 0.15
+    assert Dispersion.around(Wind(), low, "ideal", seed=3).soc_range == (0.15, 0.30)
+
+
 def test_the_distributions_are_stated_with_their_numbers():
     d = Dispersion.around(Wind((3.0, 4.0, 0.0), 2, 6.0), M300, "rtk", seed=1)
     dist = d.distributions()

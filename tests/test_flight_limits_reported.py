@@ -12,7 +12,12 @@ from flightsim.parts import make_vehicle, scene_loadout
 from psoba.planner import PlanParams
 from psoba.scene import load_scene
 from validation.checks import FlyLimits
-from validation.flown import density_altitude_m, flown_required_clearance, goal_allowance
+from validation.flown import (
+    density_altitude_m,
+    flown_required_clearance,
+    goal_allowance,
+    thrust_phrase,
+)
 from validation.pipeline import judge, run
 
 # a flat scene, the start on the ground, the goal 10 m above it
@@ -64,7 +69,16 @@ def test_a_vehicle_without_the_thrust_to_climb_is_said_to_be_at_its_thrust_limit
     assert _by_id(o)["motor_saturation"].passed
     # the density altitude of the air met: above the plateau, the air hotter than the ISA's
     words = cause.split("density altitude ")[1]
-    assert 8800.0 < float(words.split(" m)")[0]) < 11000.0
+    assert 8800.0 < float(words.split(" m")[0]) < 11000.0
+    # the pack beside the air (the cap falls with its voltage), not nearly empty here
+    assert "; the pack at " in cause and "of its take-off voltage)" in cause
+    assert "nearly empty" not in cause
+    # the same run-up with the pack at 4 %: the pack is named first
+    log = o.log
+    empty = replace(log, battery_soc=np.full_like(log.battery_soc, 0.04))
+    words = thrust_phrase(scene, empty, np.ones(len(log.t), bool), 0)
+    assert words.startswith(", its thrust at its limit with its pack nearly empty (the collective")
+    assert "; the pack at 4% and " in words
 
 
 def test_an_ordinary_flight_is_rarely_at_its_thrust_limit(flat):

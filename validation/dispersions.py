@@ -26,7 +26,8 @@ The distributions (in words and numbers: :meth:`Dispersion.distributions`, repor
     gusts              the nominal's
     payload            triangular from 0 to the vehicle's largest payload, peaking at the
                        nominal payload (0 for a vehicle that carries none)
-    state of charge    uniform from the nominal less 0.15 (at least 0.05) to the nominal
+    state of charge    uniform from the nominal less 0.15 (at least 0.05 and the landing
+                       reserve: a pack at or below it is refused before take-off) to the nominal
     sensors            the nominal profile mostly, sometimes a worse one (GNSS_MIX): rtk 80 %,
                        standard 15 %, degraded 5 %; standard 80 %, degraded 20 %; degraded and
                        ideal stay as they are; a sensor seed drawn
@@ -138,10 +139,13 @@ class Dispersion:
     load: Loadout
     sensors: str
     seed: int
+    reserve: float = 0.0  # the landing reserve: a charge at or below it is not taken off with
 
     @classmethod
-    def around(cls, wind: Wind, load: Loadout, sensors: str = "ideal", seed: int = 1):
-        return cls(wind, load, sensors, int(seed))
+    def around(
+        cls, wind: Wind, load: Loadout, sensors: str = "ideal", seed: int = 1, reserve: float = 0.0
+    ):
+        return cls(wind, load, sensors, int(seed), float(reserve))
 
     # ------------------------------------------------------------ the nominal's figures
     @property
@@ -167,7 +171,7 @@ class Dispersion:
     @property
     def soc_range(self) -> tuple[float, float]:
         hi = self.load.battery_soc
-        return max(SOC_FLOOR, hi - SOC_SPREAD), hi
+        return max(SOC_FLOOR, hi - SOC_SPREAD, self.reserve), hi
 
     @property
     def sensor_mix(self) -> dict[str, float]:
@@ -261,8 +265,9 @@ class Dispersion:
                 "distribution": "uniform",
                 "low": lo,
                 "high": hi,
-                "rule": f"from the nominal charge less {SOC_SPREAD:g} (at least {SOC_FLOOR:g}) to "
-                "the nominal",
+                "rule": f"from the nominal charge less {SOC_SPREAD:g} (at least {SOC_FLOOR:g}, and "
+                f"above the {self.reserve:g} landing reserve, which no take-off is made at) to the "
+                "nominal",
             },
             "sensors": {
                 "distribution": "categorical",

@@ -123,14 +123,20 @@ def runner(args, run):
                flight=None, plan_progress=None, flight_progress=None, vehicle=None,
                sensors=None):  # fmt: skip
         from flightsim.parts import scene_loadout
-        from psoba.planner import plan
+        from psoba.planner import PlanParams, plan
 
-        t = time.perf_counter()
-        p = plan(scene, algorithm, params, rng=seed, callback=plan_progress)
-        plan_s = time.perf_counter() - t
+        from .checks import FlyLimits
+        from .replan import planned_with
+
         load = vehicle or scene_loadout(scene)
+        lim = limits or FlyLimits.for_vehicle(load.spec)
+        t = time.perf_counter()  # the run's plan: made to the limits it is judged by
+        ps, pp = planned_with(scene, params or PlanParams(), lim)
+        p = plan(ps, algorithm, pp, rng=seed, callback=plan_progress)
+        plan_s = time.perf_counter() - t
         nominal = nominal_sensors(scene, sensors)
-        d = Dispersion.around(scene.wind if wind is None else wind, load, nominal, seed)
+        wind = scene.wind if wind is None else wind
+        d = Dispersion.around(wind, load, nominal, seed, lim.min_battery_reserve_frac)
         c = d.draw(k)
         if not p.feasible:  # not flown, as in the run: judged (plan checks) without a flight
             from .pipeline import judge
@@ -181,7 +187,8 @@ def disperse(args, scene, o, seed: int | None = None):
     from .campaign.run import make_executor
 
     seed = o.seed if seed is None else seed
-    d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), seed)
+    reserve = o.limits.min_battery_reserve_frac
+    d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), seed, reserve)
     spec = _scene_spec(args, scene)
     tasks = [
         {"scene": spec, "plan": o.plan, "limits": o.limits, "dispersion": d, "index": k,

@@ -243,7 +243,8 @@ def fly_here(scene, plan, d: Dispersion, n: int, limits, speed=None) -> list[dic
 def campaign_fields(scene, o, n: int, seed: int) -> dict[str, Any]:
     """A campaign row's dispersion fields: its plan (of the judged Outcome ``o``) flown N more
     times here, around ``o``'s conditions, with the run's seed."""
-    d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), seed)
+    reserve = o.limits.min_battery_reserve_frac
+    d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), seed, reserve)
     rows = fly_here(scene, o.plan, d, n, o.limits, nominal_speed(o))
     k = sum(r["flyable"] for r in rows)
     return {

@@ -100,7 +100,9 @@ def thrust_phrase(scene: Scene, log: FlightLog, finite: np.ndarray, onset: int) 
     (``FlightLog.thrust_capped``) over most of the run-up to an early end: from ``onset`` (the
     final excursion's first sample), or over the last ``RECOVERY_S`` if that is longer; with the
     air there (its density at the last sample, in the flight's air: the scene's temperature at
-    the take-off point, the standard lapse above it) and its density altitude; else ""."""
+    the take-off point, the standard lapse above it) and its density altitude, and the pack's
+    charge and voltage at the end (the cap falls with the voltage: "with its pack nearly empty"
+    below 10 %); else ""."""
     t, capped = log.t[finite], log.thrust_capped[finite]
     if not len(t):
         return ""
@@ -110,10 +112,15 @@ def thrust_phrase(scene: Scene, log: FlightLog, finite: np.ndarray, onset: int) 
         return ""
     z0, z = float(log.pos[finite][0, 2]), float(log.pos[finite][-1, 2])
     rho = air.density_kg_m3(z, air.temperature_offset_k(scene.weather.temperature_c, z0))
+    soc, v = log.battery_soc[finite], log.battery_v[finite]
+    pack = low = ""
+    if np.isfinite(v[[0, -1]]).all() and v[0] > 0.0:
+        pack = f"; the pack at {soc[-1]:.0%} and {v[-1]:.1f} V, {v[-1] / v[0]:.0%} of its take-off voltage"
+        low = " with its pack nearly empty" if soc[-1] < 0.1 else ""
     return (
-        f", its thrust at its limit (the collective at its cap {share:.0%} of the last "
+        f", its thrust at its limit{low} (the collective at its cap {share:.0%} of the last "
         f"{t[-1] - t[start]:.1f} s, in air of {rho:.3f} kg/m³: density altitude "
-        f"{density_altitude_m(rho):.0f} m)"
+        f"{density_altitude_m(rho):.0f} m{pack})"
     )
 
 

@@ -316,7 +316,8 @@ def replay_chosen(args, scene, o, limits):
     chosen = next((a.entry for a in o.attempts if a.entry.get("chosen")), {})
     ds = chosen.get("dispersion_seed")
     ds = o.seed if ds is None else ds  # the draws of the attempt chosen
-    d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), ds)
+    reserve = o.limits.min_battery_reserve_frac
+    d = Dispersion.around(o.wind, o.vehicle, nominal_sensors(scene, o.sensors), ds, reserve)
     c = d.draw(k)
     r = fly_conditions(scene, o.plan, c, d, limits, speed=nominal_speed(o))
     r.timings_s["plan"] = o.timings_s.get("plan", 0.0)
