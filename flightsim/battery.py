@@ -56,6 +56,10 @@ R1_ACTIVATION_J_MOL = 35_000.0
 # (°C, capacity relative to 25 °C): Samsung SDI INR18650-15L specification, §7.5
 DERATING = ((-20.0, 0.60), (-10.0, 0.75), (0.0, 0.80), (25.0, 1.00), (60.0, 1.00))
 THERMAL_EVERY = 50  # physics steps between updates of the cells' temperature and the circuit
+# the time constant of the voltage a battery monitor acts on: PX4's battery library low-passes
+# the pack's voltage with 1 s; the least of that voltage is the flight's lowest voltage, which a
+# step's inrush at spin-up (a stalled motor's current for a few milliseconds) does not set
+VOLTAGE_FILTER_S = 1.0
 
 
 def arrhenius(temperature_c: float, activation_j_mol: float) -> float:
@@ -195,6 +199,8 @@ class Battery:
         self._ocv = [spec.ocv_v(k / n) for k in range(n + 1)] + [spec.full_v]
         self._n = n
         self._inv_eta = 1.0 / spec.esc_efficiency
+        self._vf_decay = math.exp(-dt / VOLTAGE_FILTER_S)
+        self._vf_held = (1, self._vf_decay)  # (steps, decay over them) of the last draw
         self._thermal_dt = THERMAL_EVERY * dt
         self._cooling = math.exp(
             -self._thermal_dt * spec.heat_transfer_w_k / spec.heat_capacity_j_k
@@ -215,7 +221,8 @@ class Battery:
         self._k = 0
         self._set_circuit()
         self.voltage_v = self.ocv()
-        self.min_voltage_v = self.voltage_v
+        self.filtered_v = self.voltage_v  # through VOLTAGE_FILTER_S
+        self.min_voltage_v = self.voltage_v  # the least filtered voltage
 
     def _set_circuit(self) -> None:
         """The circuit's coefficients at the cells' temperature now."""
@@ -261,8 +268,12 @@ class Battery:
         self.voltage_v = v if v > 0.0 else 0.0
         self.current_a = i
         self.energy_j += self.voltage_v * i * dt
-        if self.voltage_v < self.min_voltage_v:
-            self.min_voltage_v = self.voltage_v
+        if steps != self._vf_held[0]:
+            self._vf_held = (steps, self._vf_decay**steps)
+        fv = self.voltage_v + (self.filtered_v - self.voltage_v) * self._vf_held[1]
+        self.filtered_v = fv
+        if fv < self.min_voltage_v:
+            self.min_voltage_v = fv
         if self.thermal:
             self._heat_j += (i * i * self._r0 + self.v1 * self.v1 / self._r1) * dt
             self._k += steps

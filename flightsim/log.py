@@ -64,7 +64,8 @@ class FlightLog:
     Scalars: status, message, seed, duration_s (simulated), steps, motor_saturation_frac and
     tilt_limit_frac (over every step, not only logged ones), wall_time_s, rate_hz;
     energy_used_wh (from the pack, at its terminals), battery_remaining_frac (its state of
-    charge at the end), min_battery_voltage_v (the lowest terminal voltage over every step),
+    charge at the end), min_battery_voltage_v (the least terminal voltage through a 1 s low-pass,
+    ``flightsim.battery.VOLTAGE_FILTER_S``, the voltage a battery monitor acts on),
     battery_temperature_c and battery_takeoff_temperature_c (its cells' at the end and at
     take-off).
 

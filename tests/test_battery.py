@@ -57,6 +57,33 @@ def _discharge(spec: PackSpec, air_c, watts: float, dt: float = 0.01):
     return n * dt, first_sag, b
 
 
+def test_the_lowest_voltage_is_the_monitors_not_a_steps_inrush():
+    """A 2 ms inrush of 3.5 kW (stalled motors at spin-up) collapses the terminal voltage for
+    that step; the lowest voltage reported is the 1 s low-pass a battery monitor acts on, which
+    a sag that lasts sets (as the voltage under a held load) and such a spike does not."""
+    dt = 0.002
+    b = Battery(F450, dt, 1.0, -20.0)
+    for _ in range(20):
+        b.step(50.0)
+    b.step(3500.0)  # one step: the stalled motors
+    spike = b.voltage_v
+    for _ in range(int(2.0 / dt)):
+        b.step(50.0)
+    rest = b.voltage_v
+    assert spike < 0.5 * rest  # the step itself collapsed
+    assert b.min_voltage_v > rest - 0.02 * F450.full_v  # not set by it
+    held = Battery(F450, dt, 1.0, -20.0)
+    vs = [held.step(400.0) for _ in range(int(5.0 / dt))]  # 5 s at 400 W: the voltage falls
+    # a sag that lasts sets it, one time constant late at most: between the voltage now and 1.5 s ago
+    assert vs[-1] < held.min_voltage_v < vs[-int(1.5 / dt)] < vs[0] - 1.0
+    # over held steps (a tick's draw) the filter is exact: 10 steps at once as 10 single ones
+    one, ten = Battery(F450, dt, 1.0), Battery(F450, dt, 1.0)
+    for _ in range(10):
+        one.step(300.0)
+    ten.step(300.0, 10)
+    assert ten.filtered_v == pytest.approx(one.filtered_v, abs=0.05)
+
+
 def test_the_cold_shortens_the_endurance_and_sags_the_voltage_more():
     warm = _discharge(F450, 25.0, 150.0)
     zero = _discharge(F450, 0.0, 150.0)
