@@ -159,7 +159,8 @@ def test_a_cruise_above_the_vehicles_top_speed_is_refused(tmp_path):
     from flightsim.parts import scene_loadout
     from psoba.errors import InputError
     from psoba.scene import load_scene
-    from validation.pipeline import require_cruise, run
+    from validation.pipeline import run
+    from validation.preflight import CRUISE_SHARE, require_cruise
 
     fast = load_scene(_scene_file(tmp_path, 16.0))
     with pytest.raises(InputError) as exc:
@@ -168,7 +169,13 @@ def test_a_cruise_above_the_vehicles_top_speed_is_refused(tmp_path):
     assert "\n" not in msg
     assert "cruise_speed = 16 m/s" in msg and "f450" in msg and "top speed of 15 m/s" in msg
     require_cruise(fast, scene_loadout(fast, "m300class"))  # 16 ≤ 23: flown
-    require_cruise(load_scene(_scene_file(tmp_path, 15.0)), scene_loadout(fast))  # at the limit
+    # the top speed itself leaves the position loop nothing to catch up with: refused too
+    with pytest.raises(InputError, match="cruise_speed = 15 m/s is too near the f450's top speed"):
+        require_cruise(load_scene(_scene_file(tmp_path, 15.0)), scene_loadout(fast))
+    most = 15.0 * CRUISE_SHARE  # 14.25 m/s: flown
+    require_cruise(load_scene(_scene_file(tmp_path, most)), scene_loadout(fast))
+    with pytest.raises(InputError, match="at most 14.25 m/s"):
+        require_cruise(load_scene(_scene_file(tmp_path, most + 0.01)), scene_loadout(fast))
 
     calls = []
     with pytest.raises(InputError, match="top speed"):

@@ -37,7 +37,7 @@ from typing import Literal
 import numpy as np
 
 from psoba import geometry
-from psoba.errors import InputError, require_in
+from psoba.errors import require_in
 from psoba.manoeuvre import (
     node_points,
     pitch_angles,
@@ -263,21 +263,6 @@ def _max_check(key, values, limit, unit, pts, times=None, detail="", extra=None)
 def _min_check(key, values, limit, unit, pts, times=None, detail="", extra=None) -> CheckResult:
     v, where, when = _worst(values, pts, times, largest=False)
     return check(key, v >= limit - 1e-6, v, limit, unit, "min", where, when, detail, extra)
-
-
-def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
-    """Refuse (InputError) a mission whose start or goal (or the points its path climbs to
-    above them) lies above the vehicle's service ceiling (``FlyLimits.max_altitude_amsl_m``):
-    no flight from or to it keeps under the ceiling."""
-    top, m = lim.max_altitude_amsl_m, scene.mission
-    for what, a, b in (("start", m.start_m, m.takeoff_m), ("goal", m.goal_m, m.landing_m)):
-        z = max(a[2], b[2])
-        if top is not None and z > top:
-            raise InputError(
-                f"the mission's {what} reaches {z:g} m above sea level, above the {vehicle}'s "
-                f"service ceiling of {top:g} m (max_altitude_amsl_m): no flight to or from it "
-                "stays under the ceiling; choose a vehicle rated higher"
-            )
 
 
 # ------------------------------------------------------------------ geometry

@@ -268,7 +268,8 @@ def _command(argv: list[str]) -> int:
         from psoba.scene import load_scene
 
         from . import replan
-        from .pipeline import require_charge, require_cruise, scene_sensors
+        from .pipeline import scene_sensors
+        from .preflight import require_flight
 
         scene = load_scene(args.scene)
         try:  # the sensors flown: --sensors, the scene's or standard; an unknown name is refused
@@ -293,7 +294,7 @@ def _command(argv: list[str]) -> int:
             constraints=args.constraints,
         )
         node_count(scene, params)  # too many nodes for the route: refused before anything is made
-        from .checks import FlyLimits, require_ceiling
+        from .checks import FlyLimits
         from .dossier_provenance import command_line
         from .gates import (
             check_baseline,
@@ -309,9 +310,7 @@ def _command(argv: list[str]) -> int:
         limits = gates.fly_limits(own) if gates else own
         if gates:  # [limits] that contradict the scene: refused
             check_gate_limits(args.gates, gates, limits, scene)
-        require_charge(load, limits)  # a take-off charge at or below the reserve: refused
-        require_cruise(scene, load)  # a cruise above the vehicle's top speed: refused
-        require_ceiling(scene, limits, load.spec.name)  # an end above its service ceiling
+        require_flight(scene, load, limits)  # charge, cruise, service ceiling: validation.preflight
         base_probe = {"scene": {"name": scene.name}}
         baseline = load_baseline(args.baseline, base_probe) if args.baseline else None
         tolerances = gates.tolerances if (gates and gates.tolerances) else None

@@ -209,7 +209,7 @@ def campaign_main(argv: list[str]) -> int:
         given = "--wind" if args.wind else "--sensors"
         raise UsageError(f"{given} is for flights; drop it, or drop --no-fly to fly every plan")
     wind = parse_wind(args.wind) if args.wind else None
-    from .pipeline import require_charge, require_cruise, scene_sensors
+    from .pipeline import scene_sensors
 
     try:  # every flight's sensors: an unknown profile is refused before any run starts
         scene_sensors(scene, args.sensors)
@@ -218,12 +218,11 @@ def campaign_main(argv: list[str]) -> int:
     if args.fly:  # the scene's vehicle and its charge, as every run would refuse them
         from flightsim.parts import scene_loadout
 
-        from .checks import FlyLimits, require_ceiling
+        from .checks import FlyLimits
+        from .preflight import require_flight
 
         load = scene_loadout(scene)
-        require_charge(load, FlyLimits.for_vehicle(load.spec))
-        require_cruise(scene, load)
-        require_ceiling(scene, FlyLimits.for_vehicle(load.spec), load.spec.name)
+        require_flight(scene, load, FlyLimits.for_vehicle(load.spec))
     algs = tuple(a.strip().lower() for a in args.algorithms.split(",") if a.strip())
     spec = campaign.CampaignSpec(
         args.scene,

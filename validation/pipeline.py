@@ -66,12 +66,12 @@ from .checks import (
     check,
     flight_checks,
     plan_checks,
-    require_ceiling,
     verdict,
 )
 from .cli_text import flight_height_agl, turbulence_figures
 from .dossier_provenance import provenance
 from .flown import check_start_clear, cut_short
+from .preflight import require_flight
 from .replan import planned_with
 
 REPORT_FORMAT = 2
@@ -116,28 +116,6 @@ def scene_sensors(scene: Scene, name: str | None = None) -> SensorProfile:
         return sensor_profile(own)
     except InputError as exc:
         raise InputError(f"{scene.path or scene.name}: sensors.profile: {exc}") from None
-
-
-def require_charge(load: Loadout, limits: FlyLimits) -> None:
-    """Refuse (InputError) a pack whose charge at take-off is at or below the landing reserve
-    (``FlyLimits.min_battery_reserve_frac``): no flight, however short, lands above it."""
-    soc, reserve = load.battery_soc, limits.min_battery_reserve_frac
-    if soc <= reserve:
-        raise InputError(
-            f"vehicle battery_soc = {soc:g} is at or below the {reserve:g} landing reserve "
-            f"(min_battery_reserve_frac): the {load.spec.name} would land under it however short "
-            "the flight; charge the pack above the reserve or lower it in a gates file"
-        )
-
-
-def require_cruise(scene: Scene, load: Loadout) -> None:
-    """Refuse (InputError) a cruise above the vehicle's top speed (``max_speed_mps``)."""
-    v, top = scene.mission.cruise_speed_mps, load.spec.max_speed_mps
-    if v > top:
-        raise InputError(
-            f"mission.cruise_speed = {v:g} m/s is above the {load.spec.name}'s top speed of "
-            f"{top:g} m/s (max_speed_mps): give a cruise of at most {top:g} m/s or a faster vehicle"
-        )
 
 
 def flight_path(scene: Scene, p: Plan) -> np.ndarray:
@@ -196,9 +174,7 @@ def run(
     profile = _profile(scene, sensors)  # an unknown name is refused before planning
     load = vehicle or scene_loadout(scene)
     lim = limits or FlyLimits.for_vehicle(load.spec)
-    require_charge(load, lim)  # before planning too
-    require_cruise(scene, load)
-    require_ceiling(scene, lim, load.spec.name)
+    require_flight(scene, load, lim)  # before planning too
     ps, pp = planned_with(scene, params or PlanParams(), lim)  # to the limits it is judged by
     t = time.perf_counter()
     p = plan(ps, algorithm, pp, rng=seed, callback=plan_progress)

@@ -176,14 +176,13 @@ def replanned(
     from flightsim.parts import scene_loadout
     from flightsim.trajectory import SpeedLimits
 
-    from .checks import FlyLimits, require_ceiling
-    from .pipeline import judge, require_charge, require_cruise
+    from .checks import FlyLimits
+    from .pipeline import judge
+    from .preflight import require_flight
 
     vehicle = vehicle or scene_loadout(scene)
     lim = limits or FlyLimits.for_vehicle(vehicle.spec)
-    require_charge(vehicle, lim)  # before planning
-    require_cruise(scene, vehicle)
-    require_ceiling(scene, lim, vehicle.spec.name)
+    require_flight(scene, vehicle, lim)  # before planning
     # the first plan to the limits it is judged by (a gates file's, where they are stricter)
     setup = Setup(*planned_with(scene, params or PlanParams(), lim), scene.mission.cruise_speed_mps)
     attempts: list[Attempt] = []

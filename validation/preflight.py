@@ -1,0 +1,65 @@
+"""Preflight: what no flight could meet, refused (InputError: one line, exit 2 at the command
+line) before anything is planned: a take-off charge at or below the landing reserve, a cruise the
+vehicle cannot keep up, a mission whose ends lie above the vehicle's service ceiling."""
+
+from __future__ import annotations
+
+from flightsim.vehicles import Loadout
+from psoba.errors import InputError
+from psoba.scene import Scene
+
+from .checks import FlyLimits
+
+CRUISE_SHARE = 0.95  # of the vehicle's top speed, the most a cruise may use
+
+
+def require_charge(load: Loadout, limits: FlyLimits) -> None:
+    """Refuse (InputError) a pack whose charge at take-off is at or below the landing reserve
+    (``FlyLimits.min_battery_reserve_frac``): no flight, however short, lands above it."""
+    soc, reserve = load.battery_soc, limits.min_battery_reserve_frac
+    if soc <= reserve:
+        raise InputError(
+            f"vehicle battery_soc = {soc:g} is at or below the {reserve:g} landing reserve "
+            f"(min_battery_reserve_frac): the {load.spec.name} would land under it however short "
+            "the flight; charge the pack above the reserve or lower it in a gates file"
+        )
+
+
+def require_cruise(scene: Scene, load: Loadout) -> None:
+    """Refuse (InputError) a cruise above ``CRUISE_SHARE`` of the vehicle's top speed: the
+    position loop needs the rest to catch up with the reference (at the top speed it falls
+    behind for good and overshoots the goal)."""
+    v, top, most = (
+        scene.mission.cruise_speed_mps,
+        load.spec.max_speed_mps,
+        load.spec.max_speed_mps * CRUISE_SHARE,
+    )
+    if v > most:
+        raise InputError(
+            f"mission.cruise_speed = {v:g} m/s is {'above' if v > top else 'too near'} the "
+            f"{load.spec.name}'s top speed of {top:g} m/s (max_speed_mps), which leaves its position "
+            f"loop no speed to catch up with the reference: give a cruise of at most {most:g} m/s "
+            f"({CRUISE_SHARE:.0%} of it) or a faster vehicle"
+        )
+
+
+def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
+    """Refuse (InputError) a mission whose start or goal (or the points its path climbs to
+    above them) lies above the vehicle's service ceiling (``FlyLimits.max_altitude_amsl_m``):
+    no flight from or to it keeps under the ceiling."""
+    top, m = lim.max_altitude_amsl_m, scene.mission
+    for what, a, b in (("start", m.start_m, m.takeoff_m), ("goal", m.goal_m, m.landing_m)):
+        z = max(a[2], b[2])
+        if top is not None and z > top:
+            raise InputError(
+                f"the mission's {what} reaches {z:g} m above sea level, above the {vehicle}'s "
+                f"service ceiling of {top:g} m (max_altitude_amsl_m): no flight to or from it "
+                "stays under the ceiling; choose a vehicle rated higher"
+            )
+
+
+def require_flight(scene: Scene, load: Loadout, limits: FlyLimits) -> None:
+    """Every preflight refusal for ``scene`` flown by ``load`` under ``limits``."""
+    require_charge(load, limits)
+    require_cruise(scene, load)
+    require_ceiling(scene, limits, load.spec.name)
