@@ -16,6 +16,7 @@ from validation.flown import (
     density_altitude_m,
     flown_required_clearance,
     goal_allowance,
+    goal_allowance_down,
     thrust_phrase,
 )
 from validation.pipeline import judge, run
@@ -102,12 +103,15 @@ def test_the_terrain_clearance_near_a_ground_start_is_a_height_against_the_local
     fp = make_vehicle(scene, load=scene_loadout(scene)).footprint
     frac = 3.0 * o.limits.flown_clearance_frac
     where = np.array([c.where])
-    # the least margin is near the start's pad: the value is the footprint's height there, about
-    # the centre's less the gear (flat ground at 0 m, the vehicle about level)
-    assert c.limit < frac and c.passed
-    assert c.value == pytest.approx(where[0, 2] - fp.gear_drop_m, abs=0.05)
+    # the least margin away from the pads: the value is the footprint's height there, at most
+    # the centre's less the gear (flat ground at 0 m; tilted, a rotor tip is lower)
+    assert c.limit == frac and c.passed
+    assert (
+        where[0, 2] - fp.gear_drop_m - fp.rotor_radius_m < c.value <= where[0, 2] - fp.gear_drop_m
+    )
     allowed, _ = goal_allowance(o.log, o.limits.goal_tolerance_m)
-    need = flown_required_clearance(scene, where, frac, fp, allowed)[0]
+    down = goal_allowance_down(o.log, o.limits.goal_tolerance_m)
+    need = flown_required_clearance(scene, where, frac, fp, allowed, down)[0]
     assert c.limit == pytest.approx(need, abs=1e-9)
     assert c.extra["margin_m"] == pytest.approx(c.value - c.limit, abs=1e-12)
     assert c.extra["limit_away_m"] == frac
@@ -140,3 +144,24 @@ def test_the_dispersions_margin_of_the_terrain_clearance_is_of_its_limit_away_fr
     )
     assert check_margins([near])["flown_terrain_clearance"] == pytest.approx(0.37 / 1.5)
     assert check_margins([away])["flown_terrain_clearance"] == pytest.approx(-0.3 / 1.5)
+
+
+def test_a_ground_start_is_not_the_flights_least_clearance(flat):
+    """Climbing off its pad, the vehicle's first sample in the air has the least margin there
+    is (the gear's height over a requirement of 0): the check reports the least margin where
+    the full clearance is due instead, unless the vehicle was too low somewhere."""
+    from validation.flown import flight_checks
+
+    scene, o = flat
+    frac = scene.airspace.min_clearance_m * o.limits.flown_clearance_frac
+    c = _by_id(o)["flown_terrain_clearance"]
+    assert c.passed and c.limit == frac and "near a pad" not in c.detail, c
+    assert c.value > 1.5 * frac  # cruising at the planned clearance, not 0.4 m over the pad
+    # lowered below the requirement mid-flight, it fails there
+    log = o.log
+    k = len(log.t) // 2
+    pos = log.pos.copy()
+    pos[k, 2] = log.terrain_m[k] + 0.5 * frac
+    low = {c.id: c for c in flight_checks(scene, replace(log, pos=pos), o.limits)}
+    bad = low["flown_terrain_clearance"]
+    assert not bad.passed and bad.when == pytest.approx(float(log.t[k])), bad

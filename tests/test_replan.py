@@ -1,6 +1,7 @@
 """Replanning from the flight's verdict: the loop, its changes, the report, the campaign, bad input."""
 
 import json
+from dataclasses import replace
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -82,10 +83,23 @@ def test_changes_say_what_and_why_and_which_limit_no_path_meets():
     # a clearance that would reach the ceiling: no path can meet it, said precisely
     _, _, limit = change(setup, [_failure("flown_terrain_clearance", -29.0, 0.25)], [], o)
     assert limit.startswith("terrain clearance:") and "60 m ceiling" in limit
-    # a steady wind above the vehicle's limit blows at every altitude
+    # a steady wind above the vehicle's limit at the lowest height a path may fly: none meets it
+    windy = _outcome(sc, steady=(15.0, 0.0, 0.0))
+    _, _, limit = change(setup, [_failure("mean_wind", 15.0, 10.0)], [], windy)
+    assert "15 m/s (at 10 m)" in limit and "0.5 m clearance" in limit and "10 m/s limit" in limit
+    # 12 m/s at 10 m is 8.6 m/s 1 m up (the power law): flying low is the answer there
     windy = _outcome(sc, steady=(12.0, 0.0, 0.0))
-    _, _, limit = change(setup, [_failure("mean_wind", 12.0, 10.0)], [], windy)
-    assert "12 m/s" in limit and "10 m/s limit" in limit
+    _, ch, limit = change(setup, [_failure("mean_wind", 12.0, 10.0)], [], windy)
+    assert limit is None and [c["kind"] for c in ch] == ["altitude_weight"]
+    # and 9 m/s at 10 m, under the 10 m/s limit, is 11 m/s 40 m up: no path above 40 m meets it
+    high = Setup(
+        replace(sc, airspace=replace(sc.airspace, min_clearance_m=40.0)), o.plan.params, 5.0
+    )
+    windy = _outcome(sc, steady=(9.0, 0.0, 0.0))
+    _, _, limit = change(high, [_failure("mean_wind", 11.0, 10.0)], [], windy)
+    assert limit is not None and "blows at 11 m/s at the 40 m clearance" in limit, limit
+    _, ch, limit = change(setup, [_failure("mean_wind", 11.0, 10.0)], [], windy)
+    assert limit is None and [c["kind"] for c in ch] == ["altitude_weight"]
 
 
 def test_checks_the_plan_cannot_act_on_do_not_replan():

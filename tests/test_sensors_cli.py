@@ -262,3 +262,41 @@ def test_goal_allows_the_navigations_own_3_sigma_and_no_more():
     # on the true state (σ NaN throughout) only the goal's tolerance
     truth = SimpleNamespace(est_sigma_pos=np.full((4, 3), np.nan))
     assert goal_allowance(truth, 2.0) == (2.0, 0.0)
+
+
+def test_below_a_goal_in_the_air_only_the_vertical_3_sigma_is_allowed(write_scene):
+    """A GNSS's horizontal error does not put the vehicle lower: under an 11 m goal the
+    requirement drops by the tolerance and the vertical 3σ, not by the whole 3-D allowance
+    (which let a vehicle standing on the ground under the goal pass)."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from flightsim.vehicle import Quadcopter
+    from psoba.scene import load_scene
+    from validation.flown import flown_required_clearance, goal_allowance, goal_allowance_down
+
+    log = SimpleNamespace(est_sigma_pos=np.array([[1.96, 1.96, 0.97]]))
+    allowed, _ = goal_allowance(log, 2.0)
+    down = goal_allowance_down(log, 2.0)
+    assert allowed == pytest.approx(2.0 + 3.0 * np.linalg.norm([1.96, 1.96, 0.97]))  # 10.8 m
+    assert down == pytest.approx(2.0 + 3.0 * 0.97)  # 4.9 m
+    assert goal_allowance_down(SimpleNamespace(est_sigma_pos=np.full((2, 3), np.nan)), 2.0) == 2.0
+    scene = load_scene(
+        write_scene(
+            "[terrain]\nextent = [400.0, 200.0]\ncell = 10.0\nbase = 0.0\n"
+            "[mission]\nstart = [50.0, 100.0, 0.0]\ngoal = [350.0, 100.0, 8.0]\n"
+            "[airspace]\nmin_clearance = 10.0\n"
+        )
+    )
+    fp = Quadcopter.footprint
+    under = np.array([[350.0, 100.0, 1.0]])  # 7 m straight under the goal
+    req = flown_required_clearance(scene, under, 5.0, fp, allowed, down)[0]
+    hover = 8.0 - fp.gear_drop_m  # the footprint's clearance hovering at the goal
+    assert req == pytest.approx(hover - down) and req > 2.5  # a vehicle 1 m up is too low
+    # the whole 3-D allowance downwards would ask for less than nothing: the ground itself passes
+    assert (
+        flown_required_clearance(scene, under, 5.0, fp, allowed)[0]
+        == pytest.approx(hover - allowed)
+        and hover - allowed < 0.0
+    )

@@ -15,9 +15,9 @@ from psoba.errors import InputError
 from psoba.planner import PlanParams, plan
 from psoba.scene import Wind, load_scene
 from validation.checks import FlyLimits, plan_checks
-from validation.preflight import require_ceiling
 from validation.cli import main
 from validation.flown import flight_checks
+from validation.preflight import require_ceiling
 
 HIGH = """
 name = "high"

@@ -174,7 +174,7 @@ def test_a_cruise_above_the_vehicles_top_speed_is_refused(tmp_path):
         require_cruise(load_scene(_scene_file(tmp_path, 15.0)), scene_loadout(fast))
     most = 15.0 * CRUISE_SHARE  # 14.25 m/s: flown
     require_cruise(load_scene(_scene_file(tmp_path, most)), scene_loadout(fast))
-    with pytest.raises(InputError, match="at most 14.25 m/s"):
+    with pytest.raises(InputError, match=r"at most 14\.25 m/s"):
         require_cruise(load_scene(_scene_file(tmp_path, most + 0.01)), scene_loadout(fast))
 
     calls = []

@@ -61,3 +61,25 @@ def test_the_limits_are_the_vehicles():
         assert lim.max_yaw_rate_deg_s == spec.max_yaw_rate_deg_s
         assert lim.max_rate_deg_s == spec.max_rate_deg_s
     assert FlyLimits.for_vehicle(VEHICLES["m300class"]).max_yaw_rate_deg_s == 100.0
+
+
+def test_the_tilt_held_at_its_limit_passes_and_one_over_it_fails(write_scene):
+    """The attitude loop follows a setpoint held at the tilt limit to thousandths of a degree
+    over it; the check allows TILT_TOL_DEG for that, not more."""
+    from validation.flown import TILT_TOL_DEG
+
+    scene, log = _corner_flight(write_scene)
+    top = float(np.degrees(log.tilt).max())
+    for over, ok in ((0.003, True), (TILT_TOL_DEG + 0.01, False)):
+        lim = FlyLimits(max_tilt_deg=top - over)
+        c = {c.id: c for c in flight_checks(scene, log, lim, Wind())}["flown_tilt"]
+        assert c.passed is ok and c.value == top, (over, c)
+
+
+def test_a_failed_value_prints_apart_from_its_limit():
+    from validation.cli_text import _value
+
+    assert _value(30.0000142, 30.0, False).strip() == "30.00001"
+    assert _value(30.0000142, 30.0, True).strip() == "30.000"
+    assert _value(0.000113, 0.0, False).strip() == "0.0001"
+    assert _value(12.5, 10.0, False).strip() == "12.500"

@@ -168,6 +168,10 @@ def check(
     )
 
 
+# the maker's maximum wind is a sustained wind: the check takes its largest mean over this long
+# (the US National Weather Service's sustained wind is a 1-minute mean)
+SUSTAINED_S = 60.0
+
 # What each limit can sensibly be (a gates file's [limits] is checked against it when read).
 LIMIT_RANGES: dict[str, tuple[float, float]] = {
     "min_clearance_m": (0.0, 1000.0),
@@ -255,9 +259,11 @@ def _worst(values: np.ndarray, pts: np.ndarray, times: np.ndarray | None, larges
 
 
 # the planner's tolerance (psoba.cost): a depth of 1 µm is not a violation
-def _max_check(key, values, limit, unit, pts, times=None, detail="", extra=None) -> CheckResult:
+def _max_check(
+    key, values, limit, unit, pts, times=None, detail="", extra=None, tol=1e-6
+) -> CheckResult:
     v, where, when = _worst(values, pts, times, largest=True)
-    return check(key, v <= limit + 1e-6, v, limit, unit, "max", where, when, detail, extra)
+    return check(key, v <= limit + tol, v, limit, unit, "max", where, when, detail, extra)
 
 
 def _min_check(key, values, limit, unit, pts, times=None, detail="", extra=None) -> CheckResult:
@@ -405,13 +411,28 @@ def battery_checks(log, lim: FlyLimits) -> list[CheckResult]:
             )
         )
     if len(log.t):
-        mean = float(np.hypot(*log.wind[:, :2].mean(axis=0)))
-        out.append(
-            check(
-                "mean_wind", mean <= lim.max_wind_mps + 1e-9, mean, lim.max_wind_mps, "m/s", "max"
-            )
-        )
+        v, k, whole = sustained_wind(log.t, log.wind)
+        detail = f"the largest {SUSTAINED_S:g} s mean; the whole flight's {whole:.2f} m/s"
+        where = tuple(float(x) for x in log.pos[k])
+        c = check("mean_wind", v <= lim.max_wind_mps + 1e-9, v, lim.max_wind_mps, "m/s", "max",
+                  where, float(log.t[k]), detail, {"flight_mean_mps": whole})  # fmt: skip
+        out.append(c)
     return out
+
+
+def sustained_wind(t: np.ndarray, wind: np.ndarray) -> tuple[float, int, float]:
+    """(the largest horizontal mean of the wind over ``SUSTAINED_S`` of flight, the sample that
+    window ends at, the whole flight's mean) from the logged samples: a wind of the vehicle's
+    limit held for minutes must not pass because the rest of the flight was calm."""
+    w = np.asarray(wind, dtype=float)[:, :2]
+    whole = float(np.hypot(*w.mean(axis=0)))
+    n = len(t)
+    dt = float(np.median(np.diff(t))) if n > 1 else 0.0
+    win = n if dt <= 0.0 else min(n, max(1, round(SUSTAINED_S / dt)))
+    c = np.vstack([np.zeros((1, 2)), np.cumsum(w, axis=0)])
+    speeds = np.hypot(*((c[win:] - c[:-win]) / win).T)
+    k = int(np.argmax(speeds))
+    return float(speeds[k]), k + win - 1, whole
 
 
 def flight_checks(

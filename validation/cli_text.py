@@ -415,8 +415,14 @@ def verdict_line(verdict: str, checks, gates_hold: bool = True, notes: Sequence[
     return line
 
 
-def _value(v: float) -> str:
-    return f"{v:10.3f}" if abs(v) < 1e6 or not math.isfinite(v) else f"{v:10.3g}"
+def _value(v: float, limit: float = math.nan, passed: bool = True) -> str:
+    """The value to 3 decimals, more for a failed one that would print as its limit."""
+    if abs(v) >= 1e6 or not math.isfinite(v):
+        return f"{v:10.3g}"
+    d = 3
+    while not passed and d < 12 and round(v, d) == round(limit, d):
+        d += 1
+    return f"{v:10.{d}f}"
 
 
 def check_table(results) -> str:
@@ -435,6 +441,6 @@ def check_table(results) -> str:
         when = f" t={c.when:.1f}s" if (c.when is not None and not c.passed and not cut) else ""
         after = f"  (after t={c.extra['cut_short_at_s']:.1f}s)" if cut else ""
         rows.append(
-            f"  {mark} {c.name:38s} {_value(c.value)} {op} {c.limit:<9.4g} {c.unit}{where}{when}{after}"
+            f"  {mark} {c.name:38s} {_value(c.value, c.limit, c.passed)} {op} {c.limit:<9.4g} {c.unit}{where}{when}{after}"
         )
     return "\n".join(rows)

@@ -25,13 +25,10 @@ import numpy as np
 
 from flightsim import atmosphere as air
 from flightsim.atmosphere import density_altitude_m
-from flightsim.exits import TAKEN_OFF_M
-from flightsim.footprint import Footprint, footprint_clearance, highest_terrain
-from flightsim.sim import START_ON_GROUND_M, ExitStatus, FlightLog
+from flightsim.footprint import Footprint, footprint_clearance
+from flightsim.sim import ExitStatus, FlightLog
 from flightsim.trajectory import cross_track
 from flightsim.vehicle import Quadcopter
-from psoba import geometry
-from psoba.errors import InputError
 from psoba.scene import Scene, Wind
 
 from .checks import (
@@ -44,9 +41,13 @@ from .checks import (
     check,
 )
 from .cli_text import weather_phrase
+from .pads import airborne, flown_required_clearance, goal_allowance, goal_allowance_down
 
 RECOVERY_S = 2.0
 TOL = 1e-6  # the checks' tolerance (checks._max_check)
+# the flown tilt's: the attitude loop follows a setpoint held at the tilt limit to thousandths of a
+# degree over it (30.003° against 30°), which is the controller holding its limit, not breaking it
+TILT_TOL_DEG = 0.05
 # a tilt this little over the limit while the controller holds its tilt limit is the limit held
 # (its overshoot), not the attitude leaving it
 TILT_HELD_DEG = 1.0
@@ -124,82 +125,6 @@ def thrust_phrase(scene: Scene, log: FlightLog, finite: np.ndarray, onset: int) 
     )
 
 
-def flown_required_clearance(
-    scene: Scene, pts: np.ndarray, d: float, fp: Footprint, goal_allowance_m: float = 0.0
-) -> np.ndarray:
-    """min(d, c_S + (|p − S|_h − r)⁺, c_E − a_v + (|p − E|_h − max(r, a))⁺) for points (K, 3),
-    where r is the rotor radius (the start's pad: the vehicle's own place there), a the goal's
-    allowance (``goal_allowance_m``: how far from the goal the vehicle may truly end, the goal's
-    tolerance plus the navigation's 3σ, :func:`goal_allowance`; the goal's pad is the wider of r
-    and a), a_v the same allowance downwards for a goal in the air (0 for a landing), and c_S,
-    c_E the footprint's clearance at that end: for an end less than ``START_ON_GROUND_M`` above
-    the terrain (on the ground, as ``fly`` places it) the clearance of the vehicle standing level
-    on its gear at p itself (the terrain under p less the highest within r of it), else that of
-    the vehicle hovering level at the end. A vehicle that ends anywhere the goal check accepts,
-    having come down to it along the plan's approach within that allowance, is not too low."""
-    m, t = scene.mission, scene.terrain
-    r = fp.rotor_radius_m
-    a = max(float(goal_allowance_m), 0.0)
-    rise = highest_terrain(t, pts[:, :2], r) - t.height(pts[:, :2])
-    req = np.full(len(pts), float(d))
-    for end, agl, pad, down in ((m.start_m, m.start_agl_m, r, 0.0),
-                                (m.goal_m, m.goal_agl_m, max(r, a), a)):  # fmt: skip
-        if agl < START_ON_GROUND_M:
-            c_end = -rise
-        else:
-            xy = np.array([end[:2]])
-            c_end = agl - fp.gear_drop_m - float(highest_terrain(t, xy, r)[0] - t.height(xy)[0])
-            c_end -= down
-        off_pad = np.maximum(geometry.horizontal_distance(pts, end) - pad, 0.0)
-        req = np.minimum(req, c_end + off_pad)
-    return req
-
-
-def check_start_clear(scene: Scene, fp: Footprint) -> None:
-    """InputError when the mission starts in the air (``START_ON_GROUND_M`` or more above the
-    terrain, so the flight begins hovering there) but so low over a slope that the vehicle's
-    gear or rotors, level, reach the terrain within the rotor radius: a start that is neither on
-    the ground nor clear of it."""
-    m, t = scene.mission, scene.terrain
-    if m.start_agl_m < START_ON_GROUND_M:
-        return
-    xy = np.array([m.start_m[:2]])
-    rise = float(highest_terrain(t, xy, fp.rotor_radius_m)[0] - t.height(xy)[0])
-    below = fp.gear_drop_m  # level, the gear is the lowest point (flown_required_clearance)
-    if m.start_agl_m - below < rise:
-        raise InputError(
-            f"the start is {m.start_agl_m:g} m above the ground, but the ground rises "
-            f"{rise:.2f} m within the vehicle's {fp.rotor_radius_m:.2f} m rotor radius: its gear or "
-            f"rotors would touch it; start on the ground (0 m, on ground less steep than 30°) "
-            f"or more than {rise + below:.2f} m above it"
-        )
-
-
-def airborne(clearance_m: np.ndarray) -> slice:
-    """The samples of a flight in the air: from the first whose centre is more than
-    ``flightsim.exits.TAKEN_OFF_M`` above the terrain to the last (all of them when none is).
-    Before and after, the vehicle stands on its gear on a pad, where the terrain check's
-    requirement is its own clearance there by construction; the take-off and the landing are
-    judged by the crash rules (docs/design.md, "fly")."""
-    up = np.flatnonzero(np.asarray(clearance_m) > TAKEN_OFF_M)
-    return slice(int(up[0]), int(up[-1]) + 1) if len(up) else slice(0, len(clearance_m))
-
-
-def goal_allowance(log: FlightLog, tolerance_m: float) -> tuple[float, float]:
-    """How far from the goal the vehicle may truly end: the goal's tolerance, which the autopilot
-    judges on its estimate, plus the navigation's own 3σ of the distance at the end (the
-    horizontal and vertical 1σ of the last logged estimate; 0 on the true state). A vehicle that
-    ends further away either did not reach the goal or is not where its filter says within the
-    filter's stated uncertainty; a landing zone must be sized for the miss the navigation allows
-    (the check's value is the true miss)."""
-    sig = log.est_sigma_pos
-    ok = np.isfinite(sig).all(axis=1) if sig is not None and len(sig) else np.zeros(0, bool)
-    if not ok.any():
-        return tolerance_m, 0.0
-    nav_3s = 3.0 * float(np.linalg.norm(sig[ok][-1]))
-    return tolerance_m + nav_3s, nav_3s
-
-
 def flight_checks(
     scene: Scene,
     log: FlightLog,
@@ -242,14 +167,20 @@ def flight_checks(
         frac = d_min * lim.flown_clearance_frac
         clear = pf[:, 2] - log.terrain_m[finite]
         low = footprint_clearance(fp, scene.terrain, pf, log.att[finite], log.terrain_m[finite])
-        req = flown_required_clearance(scene, pf, frac, fp, allowed)
+        down = goal_allowance_down(log, lim.goal_tolerance_m)
+        req = flown_required_clearance(scene, pf, frac, fp, allowed, down)
         margin = low - req + frac  # the margin over the local requirement, shifted to frac
         up = airborne(clear)  # on the pad the footprint is at its requirement by construction
         away = req >= frac  # off the ends' pads and approaches: the full clearance is due
         centre = clear[away] if away.any() else clear[up]
-        # the value: the footprint's clearance at the sample of least margin; the limit: the
-        # requirement there (frac away from the pads and their approaches)
-        k = int(np.argmin(margin[up]))
+        # the value: the footprint's clearance at the sample of least margin away from the pads
+        # (there the vertical take-off's first sample in the air would always be least: the gear's
+        # height over a requirement of 0), or anywhere if it is too low anywhere or never away
+        # from them; the limit: the requirement there (frac away from the pads and approaches)
+        mu, aw = margin[up], away[up]
+        k = int(np.argmin(mu))
+        if mu[k] >= frac - TOL and aw.any():
+            k = int(np.flatnonzero(aw)[np.argmin(mu[aw])])
         v, need = float(low[up][k]), float(req[up][k])
         c = check(
             "flown_terrain_clearance",
@@ -276,7 +207,8 @@ def flight_checks(
         for c, values in obstacles:
             add(c, values, lim.obstacle_margin_m)
         tilt = np.degrees(log.tilt[finite])
-        add(_max_check("flown_tilt", tilt, lim.max_tilt_deg, "deg", pf, tf), tilt, lim.max_tilt_deg)
+        tc = _max_check("flown_tilt", tilt, lim.max_tilt_deg, "deg", pf, tf, tol=TILT_TOL_DEG)
+        add(tc, tilt, lim.max_tilt_deg)
         # the maker's limits: roll and pitch rates against one, the yaw rate against its own
         rates = np.degrees(np.abs(log.rates[finite, :2]).max(axis=1))
         lim_rate = lim.max_rate_deg_s

@@ -70,7 +70,8 @@ from .checks import (
 )
 from .cli_text import flight_height_agl, turbulence_figures
 from .dossier_provenance import provenance
-from .flown import check_start_clear, cut_short
+from .flown import cut_short
+from .pads import check_start_clear
 from .preflight import require_flight
 from .replan import planned_with
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from flightsim.turbulence import wind_factor
 from psoba.cost import CostParams, CostWeights
 from psoba.planner import PlanParams
 from psoba.scene import Scene
@@ -341,10 +342,11 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
                     f"vehicle's {lim:g} m/s limit; the steady winds drawn for them blow at every "
                     "altitude, no path can meet it"
                 )
-            elif steady > lim:
+            elif (low := steady * wind_factor(sc.airspace.min_clearance_m)) > lim:
                 limit = (
-                    f"mean wind: the steady wind of {steady:.3g} m/s blows at every altitude, "
-                    f"above the vehicle's {lim:g} m/s limit; no path can meet it"
+                    f"mean wind: the steady wind of {steady:.3g} m/s (at 10 m) blows at "
+                    f"{low:.3g} m/s at the {sc.airspace.min_clearance_m:g} m clearance, the lowest "
+                    f"any path may fly, above the vehicle's {lim:g} m/s limit; no path can meet it"
                 )
             else:
                 old = w.altitude
