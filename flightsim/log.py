@@ -48,6 +48,9 @@ NAV_FIELDS: dict[str, tuple[int, type]] = {
     "nees": (0, float),
 }
 NEES_DOF = 9  # position, velocity, attitude
+# the most of the flight one position axis may spend beyond its 3 sigma for the filter to be
+# consistent (0.27 % for a Gaussian error; the errors of one flight are correlated in time)
+BEYOND_3SIGMA_MAX = 0.05
 
 
 @dataclass(frozen=True, eq=False)
@@ -159,9 +162,12 @@ class FlightLog:
         Errors are estimate − truth at the logged samples. NEES: the normalised estimation
         error squared of position, velocity and attitude (9 degrees of freedom) at each logged
         sample; ``nees_bounds`` the two-sided 95 % chi-square interval of one sample;
-        ``nees_in_bounds_frac`` the share of samples inside it; ``consistent``: the time-averaged
-        NEES inside that interval (the errors of one flight are correlated over the whole
-        flight, so the average is taken as one sample: a conservative test, see docs/design.md).
+        ``nees_in_bounds_frac`` the share of samples inside it; ``beyond_3sigma_frac`` the share
+        of samples with each position axis's error (east, north, up) beyond its own 3σ;
+        ``consistent``: the time-averaged NEES inside that interval (the errors of one flight are
+        correlated over the whole flight, so the average is taken as one sample: a conservative
+        test, see docs/design.md) and no position axis beyond its 3σ for more than
+        ``BEYOND_3SIGMA_MAX`` of the flight (the 9-degree NEES can hide one axis that is off).
         """
         if self.sensors == "ideal":
             return None
@@ -175,6 +181,9 @@ class FlightLog:
         mean = float(nees.mean()) if nees.size else float("nan")
         inside = float(np.mean((nees >= lo) & (nees <= hi))) if nees.size else float("nan")
         n = len(self.t)
+        sig = self.est_sigma_pos
+        ok = np.isfinite(sig).all(axis=1) & np.isfinite(dp).all(axis=1) if n else np.zeros(0, bool)
+        beyond = np.mean(np.abs(dp[ok]) > 3.0 * sig[ok], axis=0) if ok.any() else np.zeros(3)
         return {
             "rms_position_error_m": float(np.sqrt(np.mean(np.sum(dp**2, axis=1)))) if n else 0.0,
             "max_horizontal_error_m": float(np.max(np.hypot(dp[:, 0], dp[:, 1]), initial=0.0)),
@@ -186,7 +195,8 @@ class FlightLog:
             "nees_mean": mean,
             "nees_in_bounds_frac": inside,
             "nees_bounds": [lo, hi],
-            "consistent": bool(lo <= mean <= hi),
+            "beyond_3sigma_frac": [float(v) for v in beyond],
+            "consistent": bool(lo <= mean <= hi and beyond.max() <= BEYOND_3SIGMA_MAX),
         }
 
 

@@ -23,7 +23,7 @@ turbulence by W20: light 15 kt (7.72 m/s), moderate 30 kt (15.43 m/s), severe 45
 MathWorks' Aerospace Blockset Dryden block, which implements it, states. A Milspec severity
 (JSBSim's, 1–7: MIL-HDBK-1797's probability-of-exceedance curves of the high-altitude model) has
 no part in it: the vehicle only turns this model on for one (``Quadcopter.set_turbulence``), and
-the words printed for a flight are W20's (``validation.cli_text.turbulence_category``). W20 is
+the words printed for a flight are W20's (``validation.weather_text.turbulence_category``). W20 is
 the mean wind at 20 ft, so the one consistent with a steady wind W_ref at 10 m is
 W_ref·wind_factor(``H20_M``) ≈ 0.932·W_ref; the scene's default (10 m/s) is not derived from it
 (docs/design.md, "Frames and units", its paragraph "Turbulence").

@@ -151,7 +151,7 @@ def test_an_unknown_algorithm_lists_the_registry(capsys):
 )
 def test_the_weather_in_words(wind, words):
     from psoba.scene import Gust, Wind
-    from validation.cli_text import describe_wind
+    from validation.weather_text import describe_wind
 
     gusts = tuple(Gust(*g) for g in wind.pop("gusts", ()))
     assert describe_wind(Wind(**wind, gusts=gusts)) == words
@@ -160,7 +160,7 @@ def test_the_weather_in_words(wind, words):
 def test_compass_points_are_where_the_wind_blows_from():
     import math
 
-    from validation.cli_text import COMPASS, compass_from
+    from validation.weather_text import COMPASS, compass_from
 
     assert COMPASS[::4] == ("north", "east", "south", "west") and len(COMPASS) == 16
     for k, point in enumerate(COMPASS):

@@ -12,7 +12,7 @@ from conftest import QUICK
 from psoba.scene import Gust, Wind
 from validation import cli
 from validation.cli_args import parse_wind
-from validation.cli_text import describe_wind, gusts_met, w20_warning
+from validation.weather_text import describe_wind, gusts_met, w20_warning
 
 
 def test_a_gust_after_the_flight_is_not_met_and_warned_of(base, tmp_path, capsys):

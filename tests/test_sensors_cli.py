@@ -26,6 +26,7 @@ NAV_KEYS = {
     "nees_mean",
     "nees_in_bounds_frac",
     "nees_bounds",
+    "beyond_3sigma_frac",
     "consistent",
 }
 SCENE = """
@@ -153,6 +154,9 @@ def test_the_report_carries_the_profile_and_the_navigation(paper_runs):
     assert isinstance(nav["consistent"], bool)
     lo, hi = nav["nees_bounds"]
     assert 0 < lo < hi and 0 <= nav["nees_in_bounds_frac"] <= 1
+    assert len(nav["beyond_3sigma_frac"]) == 3 and all(
+        0 <= v <= 1 for v in nav["beyond_3sigma_frac"]
+    )
     assert (
         0
         < nav["rms_position_error_m"]

@@ -9,7 +9,7 @@ import math
 import pytest
 
 from psoba.scene import Wind
-from validation.cli_text import (
+from validation.weather_text import (
     KT,
     describe_wind,
     turbulence_category,

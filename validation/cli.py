@@ -50,15 +50,7 @@ from .cli_args import (  # noqa: F401 (re-exported: other modules import them fr
     seed_arg,
     whole_arg,
 )
-from .cli_text import (
-    check_table,
-    flight_summary,
-    gusts_met,
-    late_gust_warning,
-    plan_summary,
-    scene_summary,
-    verdict_line,
-)
+from .cli_text import check_table, flight_summary, plan_summary, scene_summary, verdict_line
 from .dossier_provenance import input_files
 from .files import check_name, check_output_file, check_output_folder, stage_name, staging
 from .process import (
@@ -70,6 +62,7 @@ from .process import (
     run_command,
     signals_raise,
 )
+from .weather_text import gusts_met, late_gust_warning
 
 EXIT_OK, EXIT_FAIL, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
 SUBCOMMANDS = {"campaign": ".cli_campaign", "compare": ".compare", "dossier": ".dossier"}

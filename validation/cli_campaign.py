@@ -29,9 +29,10 @@ from psoba.optim import ALGORITHMS
 from .campaign.outputs import PLOTS
 from .cli import EXIT_FAIL, EXIT_OK
 from .cli_args import Either, Parser, UsageError, add_replan, parse_wind, seed_arg, whole_arg
-from .cli_text import check_table, describe_wind
+from .cli_text import check_table
 from .files import check_name, check_output_folder, stage_name, staging
 from .process import Interrupted, deferred_signals, interrupt_status, interrupt_words
+from .weather_text import describe_wind
 
 
 def campaign_parser() -> argparse.ArgumentParser:

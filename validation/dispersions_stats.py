@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .cli_text import turbulence_category
+from .weather_text import turbulence_category
 
 PERCENTILES = (50, 95, 99)
 # the fields of a flight's row in report.json's robustness.flights

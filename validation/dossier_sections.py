@@ -7,8 +7,8 @@ import math
 from html import escape
 
 from . import dossier_figures as figs
-from .cli_text import turbulence_category
 from .dossier_data import FLIGHT_FILE, FlightData
+from .weather_text import turbulence_category
 
 
 # ------------------------------------------------------------------ small pieces

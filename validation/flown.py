@@ -40,8 +40,8 @@ from .checks import (
     battery_checks,
     check,
 )
-from .cli_text import weather_phrase
 from .pads import airborne, flown_required_clearance, goal_allowance, goal_allowance_down
+from .weather_text import weather_phrase
 
 RECOVERY_S = 2.0
 TOL = 1e-6  # the checks' tolerance (checks._max_check)

@@ -68,12 +68,13 @@ from .checks import (
     plan_checks,
     verdict,
 )
-from .cli_text import flight_height_agl, turbulence_figures
+from .cli_text import flight_height_agl
 from .dossier_provenance import provenance
 from .flown import cut_short
 from .pads import check_start_clear
 from .preflight import require_flight
 from .replan import planned_with
+from .weather_text import turbulence_figures
 
 REPORT_FORMAT = 2
 DEFAULT_SENSORS = "standard"  # the profile of a scene that names none
