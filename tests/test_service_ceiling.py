@@ -105,3 +105,18 @@ def test_the_summary_names_the_vehicle_flown_and_its_ceiling(write_scene, capsys
     assert main(["--scene", str(path), "--describe", "--vehicle", "f450"]) == 0
     out = capsys.readouterr().out
     assert "vehicle    f450, " in out and "service ceiling none published" in out
+
+
+def test_a_plan_only_campaign_judges_the_plan_against_the_vehicles_ceiling(write_scene):
+    from validation.campaign.run import _planned
+
+    ridge = HIGH.replace("BASE", "4950.0").replace(
+        "[mission]",
+        "[[terrain.peaks]]\ncenter = [200.0, 150.0]\nheight = 40.0\nspread = [40.0, 300.0]\n"
+        "[mission]",
+    )  # the ends at 4950 m, a ridge to 4990 m between them: 20 m over it is above 5000 m
+    scene = load_scene(write_scene(ridge))
+    p = plan(scene, "psoba", PlanParams(pop=10, iterations=5), rng=0)
+    assert p.curve[:, 2].max() > 5000.0
+    failed = _planned(scene, p)["failed_checks"]
+    assert "planned altitude under the service ceiling" in failed.split(";"), failed

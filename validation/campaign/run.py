@@ -173,10 +173,13 @@ def _flown(sc, params, task: dict):
 
 
 def _planned(sc, p) -> dict:
-    """The row's fields of a plan that is not flown: the planned curve's clearances."""
+    """The row's fields of a plan that is not flown: the planned curve's clearances, and the
+    plan's checks against the scene's vehicle's limits (its service ceiling among them)."""
+    from flightsim.parts import scene_loadout
+
     from ..checks import FlyLimits, building_distance, no_fly_distance, plan_checks, threat_distance
 
-    cs = plan_checks(sc, p, FlyLimits())
+    cs = plan_checks(sc, p, FlyLimits.for_vehicle(scene_loadout(sc).spec))
     obstacle = [
         float(np.min(f(sc, p.curve)))
         for f, have in (
