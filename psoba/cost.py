@@ -283,6 +283,9 @@ class CostModel:
             h = np.subtract(pts[..., 2], ground, out=ws.get("clearance", shape))
         np.maximum(np.subtract(req, h, out=depth[0]), 0.0, out=depth[0])
         np.maximum(np.subtract(h, sc.airspace.ceiling_agl_m, out=depth[1]), 0.0, out=depth[1])
+        if math.isfinite(top := sc.airspace.ceiling_amsl_m):  # the depth above either ceiling
+            above = np.subtract(pts[..., 2], top, out=ws.get("amsl", shape))
+            np.maximum(depth[1], above, out=depth[1])
         grown = getattr(obs, "grown", obs)  # psoba.constraints.Obstacles, or the scene
         geo.buildings_depth(grown.buildings, pts, out=depth[2], ws=ws)
         geo.no_fly_depth(grown.no_fly, pts, out=depth[3], ws=ws)

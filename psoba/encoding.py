@@ -101,6 +101,7 @@ class Encoding:
         tmin, tmax = self.scene.terrain.elevation_range_m
         ceiling = self.scene.airspace.ceiling_agl_m
         top = tmax + (ceiling if math.isfinite(ceiling) else max(L, 10.0))
+        top = min(top, self.scene.airspace.ceiling_amsl_m)  # no node above the service ceiling
         z_lo = min(tmin, s[2], g[2])
         z_hi = max(top, s[2], g[2])
         for name, val in (
@@ -250,7 +251,9 @@ def random_paths(
         dist = np.abs(s[:, :, None] - s[:, None, :])
         ends = np.ones((m, 1))
         lo = np.concatenate([s_z * ends, ground + lo_agl, e_z * ends], axis=1)
-        hi = np.concatenate([s_z * ends, ground + ceiling, e_z * ends], axis=1)
+        hi = np.concatenate(
+            [s_z * ends, np.minimum(ground + ceiling, enc.z_hi), e_z * ends], axis=1
+        )
         LO, HI = _lipschitz_band(lo, hi, dist, tan_p)
         ok = np.all(LO <= HI + 1e-9, axis=1)
         # altitude walk over the anchors, then PCHIP at every node

@@ -196,14 +196,18 @@ class Mission:
 
 @dataclass(frozen=True)
 class Airspace:
-    """Where the vehicle may fly: between ``min_clearance_m`` and ``ceiling_agl_m`` above ground.
+    """Where the vehicle may fly: between ``min_clearance_m`` and ``ceiling_agl_m`` above ground,
+    and under ``ceiling_amsl_m`` above sea level.
 
     ``min_clearance_m`` is the paper's minimum safe distance from the surface (d_min, 0.5 in the
-    paper's scene); ``ceiling_agl_m`` its maximum altitude (inf when the scene sets none).
+    paper's scene); ``ceiling_agl_m`` its maximum altitude (inf when the scene sets none);
+    ``ceiling_amsl_m`` the highest altitude above sea level the planner may use: the vehicle's
+    service ceiling when it has one (``validation.replan.planned_with``), else inf.
     """
 
     ceiling_agl_m: float = math.inf
     min_clearance_m: float = 0.5
+    ceiling_amsl_m: float = math.inf
 
 
 @dataclass(frozen=True, eq=False)

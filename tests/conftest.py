@@ -1,9 +1,15 @@
-"""Shared fixtures: scene files written by the tests themselves."""
+"""Shared fixtures: scene files written by the tests themselves; Hypothesis's examples drawn
+the same on every run and machine (derandomized, no example database), so that a run of the
+suite is repeatable."""
 
 import textwrap
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
+
+settings.register_profile("repeatable", derandomize=True, database=None)
+settings.load_profile("repeatable")
 
 BASE_SCENE = """
 name = "flat"

@@ -74,3 +74,22 @@ def test_a_gates_limit_stricter_than_the_scenes_is_met_by_the_plan(write_scene, 
     c = {c.id: c for c in o.checks}[check]
     assert c.passed and c.limit == next(iter(limit.values())), c
     assert o.plan.feasible
+
+
+def test_ends_in_the_air_under_a_larger_clearance_are_flown_from_and_to(write_scene):
+    """A start and goal 15 m up, planned with a gates file's 30 m clearance: the plan's ends are
+    raised to it, and the flight climbs from the start to them and comes down to the goal."""
+    from validation.pipeline import flight_path
+
+    text = HILL.replace("start = [100.0, 300.0, 0.0]", "start = [100.0, 300.0, 15.0]")
+    scene = load_scene(
+        write_scene(text.replace("goal = [1100.0, 300.0, 0.0]", "goal = [1100.0, 300.0, 15.0]"))
+    )
+    o = run(scene, "psoba", 1, FEW, limits=FlyLimits(min_clearance_m=30.0))
+    m = scene.mission
+    assert o.plan.curve[0][2] == pytest.approx(m.start_m[2] + 15.0, abs=1e-6)  # raised to 30 m
+    path = flight_path(scene, o.plan)
+    assert tuple(path[0]) == m.start_m and tuple(path[-1]) == m.goal_m
+    by = {c.id: c for c in o.checks}
+    assert by["goal_reached"].passed and by["flown_terrain_clearance"].passed, by["goal_reached"]
+    assert abs(o.log.pos[0][2] - m.start_m[2]) < 0.1  # flown from the start itself

@@ -28,11 +28,13 @@ def ecef(lat_deg, lon_deg, h):
 @settings(max_examples=40, deadline=None)
 @given(st.floats(-25000, 25000), st.floats(-25000, 25000), st.floats(0, 5000), st.floats(-60, 60))
 def test_the_scale_is_the_maps_jacobian_against_ground_metres(x, y, h, lat0):
-    # a short step along each local axis, measured in ground metres (through ECEF) at height h
+    # a short step along each local axis, measured in ground metres (through ECEF) at height h;
+    # 1 m each way: the central difference's error (d/R)^2 is 1e-14, while ECEF's rounding over
+    # 6.4e6 m is 1e-16 * 6.4e6 / 2 m = 3e-10 of the step (over 1 cm it reached the 1e-7 tolerance)
     tp = TangentPlane(lat0, 10.0)
     lat, _ = tp.to_geodetic(x, y)
     k_e, k_n = tp.scale(lat, h)
-    d = 0.01
+    d = 1.0
     for axis, k in ((0, k_e), (1, k_n)):
         step = [0.0, 0.0]
         step[axis] = d

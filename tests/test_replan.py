@@ -100,6 +100,20 @@ def test_changes_say_what_and_why_and_which_limit_no_path_meets():
     assert limit is not None and "blows at 11 m/s at the 40 m clearance" in limit, limit
     _, ch, limit = change(setup, [_failure("mean_wind", 11.0, 10.0)], [], windy)
     assert limit is None and [c["kind"] for c in ch] == ["altitude_weight"]
+    # a gust held 90 s blows as hard at every height: flying lower cannot answer it
+    from psoba.scene import Gust
+
+    gust = Gust(
+        start_s=30.0, rise_s=5.0, hold_s=90.0, magnitude_mps=12.0, direction=(0.0, 1.0, 0.0)
+    )
+    gusty = _outcome(sc)
+    gusty.wind = SimpleNamespace(steady_mps=(0.0, 0.0, 0.0), gusts=(gust,))
+    _, _, limit = change(setup, [_failure("mean_wind", 12.0, 10.0)], [], gusty)
+    assert limit is not None and "a gust held a minute or more blows 12 m/s" in limit, limit
+    short = replace(gust, hold_s=20.0)  # 30 s in all: the sustained minute is not all gust
+    gusty.wind = SimpleNamespace(steady_mps=(0.0, 0.0, 0.0), gusts=(short,))
+    _, ch, limit = change(setup, [_failure("mean_wind", 10.5, 10.0)], [], gusty)
+    assert limit is None and [c["kind"] for c in ch] == ["altitude_weight"]
 
 
 def test_checks_the_plan_cannot_act_on_do_not_replan():

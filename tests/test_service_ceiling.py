@@ -82,14 +82,26 @@ def test_the_plan_and_the_flight_are_judged_against_it(write_scene):
 def test_a_mission_ending_above_the_ceiling_is_refused_with_one_line(write_scene, tmp_path, capsys):
     path = write_scene(HIGH.replace("BASE", "4990.0"))  # ground 4990 m: the goal's climb above
     scene = load_scene(path)
-    with pytest.raises(InputError, match="above the m300class's service ceiling of 5000 m"):
+    with pytest.raises(
+        InputError,
+        match=r"above the service ceiling max_altitude_amsl_m = 5000 m \(the m300class's",
+    ):
         require_ceiling(scene, FlyLimits.for_vehicle(VEHICLES["m300class"]), "m300class")
+    # an end within the goal tolerance under it: the flight holding there would break it
+    near = load_scene(write_scene(HIGH.replace("BASE", "4978.5"), name="near.toml"))  # 4998.5 m
+    with pytest.raises(InputError, match="less than the 2 m goal tolerance under the service"):
+        require_ceiling(near, FlyLimits.for_vehicle(VEHICLES["m300class"]), "m300class")
+    ok = load_scene(write_scene(HIGH.replace("BASE", "4977.5"), name="ok.toml"))  # 4997.5 m
+    require_ceiling(ok, FlyLimits.for_vehicle(VEHICLES["m300class"]), "m300class")
     require_ceiling(scene, FlyLimits.for_vehicle(VEHICLES["f450"]), "f450")  # none: flown
     out = tmp_path / "o"
     assert main(["--scene", str(path), "--out", str(out), "--no-recording"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "service ceiling" in err and "Traceback" not in err
     assert not out.exists()
+    # a plan-only campaign too: a plan to an end above it is no plan for that vehicle
+    camp = ["campaign", "--scene", str(path), "--runs", "1", "--no-fly", "--out", str(out)]
+    assert main(camp) == 2 and "service ceiling" in capsys.readouterr().err and not out.exists()
     assert main(["--scene", str(path), "--out", str(out), "--vehicle", "f450",
                  "--pop", "10", "--iterations", "5", "--replan", "0", "--no-recording"]) in (0, 1)  # fmt: skip
     assert (out / "report.json").exists()
@@ -119,4 +131,68 @@ def test_a_plan_only_campaign_judges_the_plan_against_the_vehicles_ceiling(write
     p = plan(scene, "psoba", PlanParams(pop=10, iterations=5), rng=0)
     assert p.curve[:, 2].max() > 5000.0
     failed = _planned(scene, p)["failed_checks"]
-    assert "planned altitude under the service ceiling" in failed.split(";"), failed
+    assert "planned altitude under service ceiling" in failed.split(";"), failed
+
+
+RIDGE = HIGH.replace("BASE", "4900.0").replace(
+    "[mission]",
+    "[[terrain.peaks]]\ncenter = [200.0, 150.0]\nheight = 60.0\nspread = [40.0, 300.0]\n[mission]",
+)  # a ridge to 4960 m across the route: 30 m over it leaves 10 m under 5000 m
+
+
+def test_the_planner_keeps_under_the_vehicles_ceiling(write_scene):
+    from validation.pipeline import run
+    from validation.replan import planned_with
+
+    scene = load_scene(write_scene(RIDGE.replace("min_clearance = 20.0", "min_clearance = 30.0")))
+    lim = FlyLimits.for_vehicle(VEHICLES["m300class"])
+    planned, _ = planned_with(scene, PlanParams(), lim)
+    assert planned.airspace.ceiling_amsl_m == 5000.0 and math.isinf(scene.airspace.ceiling_amsl_m)
+    o = run(scene, "psoba", 1, PlanParams(pop=20, iterations=10))
+    by = {c.id: c for c in o.checks}
+    assert o.plan.feasible and by["planned_terrain_clearance"].passed
+    assert by["planned_service_ceiling"].passed and o.plan.curve[:, 2].max() <= 5000.0
+
+
+def test_a_flight_over_the_ceiling_lowers_the_planners(write_scene):
+    from types import SimpleNamespace
+
+    from validation.replan_changes import Failure, Setup, change
+
+    scene = load_scene(write_scene(RIDGE.replace("min_clearance = 20.0", "min_clearance = 30.0")))
+    scene = replace(scene, airspace=replace(scene.airspace, ceiling_amsl_m=5000.0))
+    p = plan(scene, "psoba", PlanParams(pop=10, iterations=5), rng=1)
+    o = SimpleNamespace(
+        plan=p, scene=scene, wind=SimpleNamespace(steady_mps=(0, 0, 0)), limits=FlyLimits()
+    )
+    over = Failure(
+        "flown_service_ceiling", "nominal", 5000.4, 5000.0, 30.0, (200.0, 150.0, 5000.4), 180.0
+    )
+    new, ch, limit = change(Setup(scene, p.params, 5.0), [over], [], o)
+    assert limit is None and [c["kind"] for c in ch] == ["service_ceiling"]
+    assert new.scene.airspace.ceiling_amsl_m == pytest.approx(5000.0 - (2 * 0.4 + 0.5))
+    # lowered to within 1 m of the take-off point: no path can meet it
+    low = replace(
+        scene, airspace=replace(scene.airspace, ceiling_amsl_m=scene.mission.takeoff_m[2] + 1.5)
+    )
+    _, _, limit = change(Setup(low, p.params, 5.0), [over], [], o)
+    assert (
+        limit is not None
+        and limit.startswith("service ceiling:")
+        and "no room for any path" in limit
+    )
+
+
+def test_the_summary_names_a_gates_files_limits(write_scene, tmp_path, capsys):
+    path = write_scene(HIGH.replace("BASE", "100.0"))
+    gates = tmp_path / "g.toml"
+    gates.write_text("[limits]\nmax_altitude_amsl_m = 900.0\nmax_tilt_deg = 20.0\n")
+    out = tmp_path / "o"
+    args = ["--scene", str(path), "--gates", str(gates), "--out", str(out), "--pop", "10",
+            "--iterations", "5", "--replan", "0", "--no-recording"]  # fmt: skip
+    assert main(args) in (0, 1)
+    line = [r for r in capsys.readouterr().out.splitlines() if r.startswith("limits ")]
+    assert line == [
+        "limits     from the gates file, checked instead of the scene's and the vehicle's: "
+        "max_tilt_deg = 20, max_altitude_amsl_m = 900"
+    ], line

@@ -64,16 +64,25 @@ def test_the_limits_are_the_vehicles():
 
 
 def test_the_tilt_held_at_its_limit_passes_and_one_over_it_fails(write_scene):
-    """The attitude loop follows a setpoint held at the tilt limit to thousandths of a degree
-    over it; the check allows TILT_TOL_DEG for that, not more."""
-    from validation.flown import TILT_TOL_DEG
+    """The attitude loop follows a setpoint held at the tilt limit a little over it in a gust:
+    over the limit only while the controller holds its tilt limit, and by at most TILT_HELD_DEG,
+    is the limit held; anywhere else, or further, the limit broken."""
+    from validation.flown import TILT_HELD_DEG
 
     scene, log = _corner_flight(write_scene)
     top = float(np.degrees(log.tilt).max())
-    for over, ok in ((0.003, True), (TILT_TOL_DEG + 0.01, False)):
-        lim = FlyLimits(max_tilt_deg=top - over)
-        c = {c.id: c for c in flight_checks(scene, log, lim, Wind())}["flown_tilt"]
-        assert c.passed is ok and c.value == top, (over, c)
+    held = replace(log, tilt_limited=np.ones(len(log.t), bool))  # held on every sample
+
+    def tilt_check(lg, limit):
+        return {c.id: c for c in flight_checks(scene, lg, FlyLimits(max_tilt_deg=limit), Wind())}[
+            "flown_tilt"
+        ]
+
+    assert not tilt_check(log, top - 0.003).passed  # not held: 0.003° over is over
+    c = tilt_check(held, top - 0.05)
+    assert c.passed and c.value == top and "held its tilt limit" in c.detail, c
+    assert not tilt_check(held, top - TILT_HELD_DEG - 0.01).passed  # held, but too far over
+    assert tilt_check(log, top).passed and tilt_check(log, top).detail == ""
 
 
 def test_a_failed_value_prints_apart_from_its_limit():
@@ -83,3 +92,12 @@ def test_a_failed_value_prints_apart_from_its_limit():
     assert _value(30.0000142, 30.0, True).strip() == "30.000"
     assert _value(0.000113, 0.0, False).strip() == "0.0001"
     assert _value(12.5, 10.0, False).strip() == "12.500"
+
+
+def test_a_failed_row_prints_its_limit_to_the_values_decimals():
+    from validation.checks import check
+    from validation.cli_text import check_table
+
+    row = check_table([check("goal_reached", False, 7.29262, 7.29301, "m", "max")])
+    assert "7.2926 ≤ 7.2930" in row, row  # not "7.2926 ≤ 7.293", which reads as below it
+    assert "20.000 ≤ 30 " in check_table([check("flown_tilt", True, 20.0, 30.0, "deg", "max")])

@@ -4,8 +4,8 @@ Each check gives its value, its limit, the unit, and where and when the worst ca
 verdict is flyable only if every check passes. Limits come from the scene (clearance, ceiling)
 and the vehicle (tilt, rates, climb, descent, wind: ``FlyLimits.for_vehicle``), and every one can
 be overridden by a gates file. The battery reserve at landing must be at least
-``min_battery_reserve_frac`` (0.25) of the pack, and the mean wind met along the route at most
-the vehicle's maximum wind.
+``min_battery_reserve_frac`` (0.25) of the pack, and the sustained wind met along the route
+(its largest 60 s mean, ``sustained_wind``) at most the vehicle's maximum wind.
 
 Clearance: the planned curve runs between the take-off and landing points (scene.Mission), so
 all of it must clear the terrain by d_min. The flown track is measured on the vehicle's
@@ -57,7 +57,7 @@ CHECKS: dict[str, str] = {
     "plan_feasible": "plan feasible",
     "planned_terrain_clearance": "planned terrain clearance",
     "planned_ceiling": "planned altitude under the ceiling",
-    "planned_service_ceiling": "planned altitude under the service ceiling",
+    "planned_service_ceiling": "planned altitude under service ceiling",
     "planned_building_distance": "planned distance to buildings",
     "planned_no_fly_distance": "planned distance to no-fly zones",
     "planned_threat_distance": "planned distance to threats",
@@ -69,7 +69,7 @@ CHECKS: dict[str, str] = {
     "flight_finite": "no NaN in the flight",
     "flown_terrain_clearance": "flown terrain clearance",
     "flown_ceiling": "flown altitude under the ceiling",
-    "flown_service_ceiling": "flown altitude under the service ceiling",
+    "flown_service_ceiling": "flown altitude under service ceiling",
     "flown_building_distance": "flown distance to buildings",
     "flown_no_fly_distance": "flown distance to no-fly zones",
     "flown_threat_distance": "flown distance to threats",

@@ -316,7 +316,7 @@ def _command(argv: list[str]) -> int:
             _probe(Path(args.junit), "--junit")  # a folder that cannot really be written in
         stage = staging(out)
         if not args.quiet:
-            print(scene_summary(scene, wind, sensors, load))
+            print(scene_summary(scene, wind, sensors, load, limits))
         bars = _Bars(not args.quiet)
         outcome = replan_run(args, scene, params, wind, limits, load, sensors, bars)
         bars.close()

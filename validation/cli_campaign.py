@@ -216,14 +216,16 @@ def campaign_main(argv: list[str]) -> int:
         scene_sensors(scene, args.sensors)
     except InputError as exc:
         raise UsageError(f"--sensors: {exc}") if args.sensors is not None else exc from None
-    if args.fly:  # the scene's vehicle and its charge, as every run would refuse them
-        from flightsim.parts import scene_loadout
+    from flightsim.parts import scene_loadout
 
-        from .checks import FlyLimits
-        from .preflight import require_flight
+    from .checks import FlyLimits
+    from .preflight import require_ceiling, require_flight
 
-        load = scene_loadout(scene)
+    load = scene_loadout(scene)  # the scene's vehicle: as every run would refuse it
+    if args.fly:  # its charge, cruise and service ceiling
         require_flight(scene, load, FlyLimits.for_vehicle(load.spec))
+    else:  # a plan to an end above the service ceiling is no plan for it either
+        require_ceiling(scene, FlyLimits.for_vehicle(load.spec), load.spec.name)
     algs = tuple(a.strip().lower() for a in args.algorithms.split(",") if a.strip())
     spec = campaign.CampaignSpec(
         args.scene,

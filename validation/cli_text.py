@@ -49,10 +49,11 @@ def describe_sensors(scene, profile) -> str:
     return f"{profile.name}: {profile.description} ({where})"
 
 
-def scene_summary(scene, wind=None, sensors=None, load=None) -> str:
+def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str:
     """A short, honest description of a scene, for people; ``wind`` is the weather flown when the
     command line replaces the scene's; ``sensors`` the sensor profile flown; ``load`` the vehicle
-    (``flightsim.vehicles.Loadout``)."""
+    (``flightsim.vehicles.Loadout``); ``limits`` the checks' (``FlyLimits``), whose differences
+    from the scene's and the vehicle's (a gates file's ``[limits]``) get a line."""
     import numpy as np
 
     from psoba.gis import grid_north_text, place_text
@@ -88,6 +89,7 @@ def scene_summary(scene, wind=None, sensors=None, load=None) -> str:
         + (f"; {place_text(t, m.goal_m)}" if place_text(t, m.goal_m) else ""),
         f"airspace   ceiling {ceiling}, minimum clearance {air.min_clearance_m:g} m, cruise {m.cruise_speed_mps:g} m/s",
         f"vehicle    {describe_vehicle(load)}" if load is not None else None,
+        f"limits     {own}" if (own := limits_set(limits, load)) else None,
         f"obstacles  {len(scene.buildings) + len(scene.building_prisms)} building(s), {len(scene.no_fly) + len(scene.no_fly_prisms)} no-fly zone(s), {len(scene.threats)} threat source(s)",
         f"weather    {describe_wind(scene.wind)}"
         if wind is None
@@ -110,6 +112,25 @@ def describe_vehicle(load) -> str:
     return (
         f"{s.name}, {s.description}; flown at {load.mass_kg:g} kg with {load.payload_kg:g} kg "
         f"of payload, pack at {100 * load.battery_soc:g} %; service ceiling {top}"
+    )
+
+
+def limits_set(limits, load) -> str:
+    """The checks' limits that differ from the scene's and the vehicle's (a gates file's), as
+    ``name = value``; "" when none does."""
+    if limits is None or load is None:
+        return ""
+    from dataclasses import fields
+
+    from .checks import FlyLimits
+
+    own = FlyLimits.for_vehicle(load.spec)
+    diff = [f"{f.name} = {getattr(limits, f.name):g}" for f in fields(limits)
+            if getattr(limits, f.name) != getattr(own, f.name) and getattr(limits, f.name) is not None]  # fmt: skip
+    return (
+        f"from the gates file, checked instead of the scene's and the vehicle's: {', '.join(diff)}"
+        if diff
+        else ""
     )
 
 
@@ -234,14 +255,25 @@ def verdict_line(verdict: str, checks, gates_hold: bool = True, notes: Sequence[
     return line
 
 
+def _digits(v: float, limit: float, passed: bool) -> int:
+    """3 decimals, more for a failed value that would print as its limit."""
+    d = 3
+    while not passed and d < 12 and round(v, d) == round(limit, d):
+        d += 1
+    return d
+
+
 def _value(v: float, limit: float = math.nan, passed: bool = True) -> str:
     """The value to 3 decimals, more for a failed one that would print as its limit."""
     if abs(v) >= 1e6 or not math.isfinite(v):
         return f"{v:10.3g}"
-    d = 3
-    while not passed and d < 12 and round(v, d) == round(limit, d):
-        d += 1
-    return f"{v:10.{d}f}"
+    return f"{v:10.{_digits(v, limit, passed)}f}"
+
+
+def _limit(c) -> str:
+    """The limit to 4 significant digits, or to the failed value's decimals when it has more."""
+    d = _digits(c.value, c.limit, c.passed) if math.isfinite(c.value) else 3
+    return f"{c.limit:<9.4g}" if d == 3 or not math.isfinite(c.limit) else f"{c.limit:<9.{d}f}"
 
 
 def check_table(results) -> str:
@@ -260,6 +292,6 @@ def check_table(results) -> str:
         when = f" t={c.when:.1f}s" if (c.when is not None and not c.passed and not cut) else ""
         after = f"  (after t={c.extra['cut_short_at_s']:.1f}s)" if cut else ""
         rows.append(
-            f"  {mark} {c.name:38s} {_value(c.value, c.limit, c.passed)} {op} {c.limit:<9.4g} {c.unit}{where}{when}{after}"
+            f"  {mark} {c.name:38s} {_value(c.value, c.limit, c.passed)} {op} {_limit(c)} {c.unit}{where}{when}{after}"
         )
     return "\n".join(rows)

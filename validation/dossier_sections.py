@@ -253,12 +253,17 @@ def battery_wind(r: dict, fd: FlightData | None) -> str:
     fl = r.get("flight") or {}
     lim = r.get("limits") or {}
     mean = fl.get("mean_wind_mps")
+    sust = next((c.get("value") for c in r.get("checks") or [] if c.get("id") == "mean_wind"), None)
+    whole = (
+        f"{num(math.hypot(mean[0], mean[1]), 'm/s')} horizontal over the flight" if mean else "—"
+    )
     rows = [
         ("Energy drawn", num(fl.get("energy_used_Wh"), "Wh")),
         ("Charge left at landing", f"{num(fl.get('battery_remaining_frac'))} (reserve required {num(lim.get('min_battery_reserve_frac'))})"),
         ("Lowest voltage", num(fl.get("min_battery_voltage_V"), "V")),
         ("Wind set", escape(wind_words(r.get("wind")))),
-        ("Mean wind met", (f"{num(math.hypot(mean[0], mean[1]), 'm/s')} horizontal" if mean else "—") + f" (vehicle limit {num(lim.get('max_wind_mps'), 'm/s')})"),
+        ("Sustained wind met", f"{num(sust, 'm/s')}, its largest 1-minute mean (vehicle limit {num(lim.get('max_wind_mps'), 'm/s')})"),
+        ("Mean wind met", whole),
     ]  # fmt: skip
     t = (r.get("weather") or {}).get("temperature_c")
     if t is not None:

@@ -127,7 +127,7 @@ def route(o: Outcome):
     idx = thin(curve, waypoint_tolerance(sc))
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(curve, axis=0), axis=1))])
     m = sc.mission
-    climb = math.dist(m.start_m, m.takeoff_m)  # the vertical take-off leg before the curve
+    climb = math.dist(m.start_m, curve[0])  # the vertical take-off leg before the curve
     return curve[idx], s[idx] + climb
 
 

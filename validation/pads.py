@@ -13,6 +13,10 @@ from psoba import geometry
 from psoba.errors import InputError
 from psoba.scene import Scene
 
+# how far a vehicle started hovering in the air may sink as its motors take its weight in the
+# first steps (about 1 mm on real_dem's start) and still be at its start
+START_SETTLE_M = 0.05
+
 
 def flown_required_clearance(
     scene: Scene,
@@ -23,7 +27,8 @@ def flown_required_clearance(
     goal_down_m: float | None = None,
 ) -> np.ndarray:
     """min(d, c_S + (|p − S|_h − r)⁺, c_E − a_v + (|p − E|_h − max(r, a))⁺) for points (K, 3),
-    where r is the rotor radius (the start's pad: the vehicle's own place there), a the goal's
+    where r is the rotor radius (the start's pad: the vehicle's own place there, less
+    ``START_SETTLE_M`` below a start in the air), a the goal's
     allowance (``goal_allowance_m``: how far from the goal the vehicle may truly end, the goal's
     tolerance plus the navigation's 3σ, :func:`goal_allowance`; the goal's pad is the wider of r
     and a), a_v the allowance downwards for a goal in the air (``goal_down_m``: the tolerance
@@ -39,7 +44,7 @@ def flown_required_clearance(
     a_v = a if goal_down_m is None else max(float(goal_down_m), 0.0)
     rise = highest_terrain(t, pts[:, :2], r) - t.height(pts[:, :2])
     req = np.full(len(pts), float(d))
-    for end, agl, pad, down in ((m.start_m, m.start_agl_m, r, 0.0),
+    for end, agl, pad, down in ((m.start_m, m.start_agl_m, r, START_SETTLE_M),
                                 (m.goal_m, m.goal_agl_m, max(r, a), a_v)):  # fmt: skip
         if agl < START_ON_GROUND_M:
             c_end = -rise

@@ -121,15 +121,13 @@ def scene_sensors(scene: Scene, name: str | None = None) -> SensorProfile:
 
 
 def flight_path(scene: Scene, p: Plan) -> np.ndarray:
-    """The plan's curve with the vertical take-off and landing legs added where there are any."""
-    m = scene.mission
-    parts = []
-    if m.takeoff_m != m.start_m:
-        parts.append(np.array([m.start_m]))
-    parts.append(p.curve)
-    if m.landing_m != m.goal_m:
-        parts.append(np.array([m.goal_m]))
-    return np.vstack(parts)
+    """The plan's curve with the vertical legs from the start up to it and from it down to the
+    goal, where it begins or ends elsewhere (the take-off and landing points above a start or
+    goal under the clearance, the plan's own or raised by a larger clearance planned with)."""
+    m, c = scene.mission, p.curve
+    start = [np.array([m.start_m])] if math.dist(m.start_m, c[0]) > 1e-6 else []
+    goal = [np.array([m.goal_m])] if math.dist(m.goal_m, c[-1]) > 1e-6 else []
+    return np.vstack([*start, c, *goal])
 
 
 def flight_reference(path: np.ndarray, speed: SpeedLimits) -> Reference:

@@ -32,7 +32,7 @@ def require_cruise(scene: Scene, load: Loadout) -> None:
     v, top, most = (
         scene.mission.cruise_speed_mps,
         load.spec.max_speed_mps,
-        load.spec.max_speed_mps * CRUISE_SHARE,
+        round(load.spec.max_speed_mps * CRUISE_SHARE, 6),  # 21.85, not 21.849999…
     )
     if v > most:
         raise InputError(
@@ -45,16 +45,20 @@ def require_cruise(scene: Scene, load: Loadout) -> None:
 
 def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
     """Refuse (InputError) a mission whose start or goal (or the points its path climbs to
-    above them) lies above the vehicle's service ceiling (``FlyLimits.max_altitude_amsl_m``):
-    no flight from or to it keeps under the ceiling."""
-    top, m = lim.max_altitude_amsl_m, scene.mission
+    above them) lies above the service ceiling (``FlyLimits.max_altitude_amsl_m``: the vehicle's,
+    or a gates file's) or within the goal tolerance under it: a flight holds at its ends to
+    within that tolerance (the goal check accepts it anywhere inside), so the ceiling must leave
+    it that room."""
+    top, m, room = lim.max_altitude_amsl_m, scene.mission, lim.goal_tolerance_m
     for what, a, b in (("start", m.start_m, m.takeoff_m), ("goal", m.goal_m, m.landing_m)):
         z = max(a[2], b[2])
-        if top is not None and z > top:
+        if top is not None and z + room > top:
+            where = "above" if z > top else f"less than the {room:g} m goal tolerance under"
             raise InputError(
-                f"the mission's {what} reaches {z:g} m above sea level, above the {vehicle}'s "
-                f"service ceiling of {top:g} m (max_altitude_amsl_m): no flight to or from it "
-                "stays under the ceiling; choose a vehicle rated higher"
+                f"the mission's {what} reaches {z:.2f} m above sea level, {where} the service "
+                f"ceiling max_altitude_amsl_m = {top:g} m (the {vehicle}'s, unless a gates file "
+                "sets it): no flight to or from it stays under the ceiling; lower that end, "
+                "or fly a vehicle rated higher"
             )
 
 

@@ -139,10 +139,14 @@ def planned_with(scene: Scene, params: PlanParams, lim) -> tuple[Scene, PlanPara
     """The scene and parameters a first plan is made with: the scene's and the planner's own
     limits, tightened to the checks' (``FlyLimits``, a gates file's ``[limits]``) where those
     are stricter (a lower ceiling, a larger clearance or obstacle margin, a tighter turn or
-    pitch, a longer minimum segment), so that the plan is made to the limits it is judged by."""
+    pitch, a longer minimum segment), so that the plan is made to the limits it is judged by;
+    and under the vehicle's service ceiling (``max_altitude_amsl_m``), where it has one."""
     air, cp = scene.airspace, params.cost
     if lim.ceiling_agl_m is not None and lim.ceiling_agl_m < air.ceiling_agl_m:
         scene = replace(scene, airspace=replace(air, ceiling_agl_m=lim.ceiling_agl_m))
+    top = lim.max_altitude_amsl_m
+    if top is not None and top < scene.airspace.ceiling_amsl_m:
+        scene = replace(scene, airspace=replace(scene.airspace, ceiling_amsl_m=top))
     if lim.min_clearance_m is not None and lim.min_clearance_m > air.min_clearance_m:
         scene = _lift(scene, lim.min_clearance_m)
     keys = ("max_turn_deg", "max_pitch_deg")

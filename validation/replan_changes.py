@@ -29,11 +29,13 @@ from psoba.scene import Scene
 ACTIONABLE: dict[str, str] = {
     "flown_terrain_clearance": "clearance",
     "flown_ceiling": "ceiling",
+    "flown_service_ceiling": "service_ceiling",
     "flown_building_distance": "obstacle_margin",
     "flown_no_fly_distance": "obstacle_margin",
     "flown_threat_distance": "obstacle_margin",
     "planned_terrain_clearance": "plan",
     "planned_ceiling": "plan",
+    "planned_service_ceiling": "plan",
     "planned_building_distance": "plan",
     "planned_no_fly_distance": "plan",
     "planned_threat_distance": "plan",
@@ -69,6 +71,7 @@ class Setup:
             "constraints": self.params.constraints,
             "min_clearance_m": self.scene.airspace.min_clearance_m,
             "ceiling_agl_m": self.scene.airspace.ceiling_agl_m,
+            "ceiling_amsl_m": _fin(self.scene.airspace.ceiling_amsl_m),
             "obstacle_margin_m": self.params.margin_m,
             "max_turn_deg": cp.max_turn_deg,
             "max_pitch_deg": cp.max_pitch_deg,
@@ -177,6 +180,22 @@ def _lift(scene: Scene, d: float) -> Scene:
     return replace(scene, airspace=replace(scene.airspace, min_clearance_m=d), mission=mission)
 
 
+def _held_gust(wind, clearance_m: float) -> float:
+    """The strongest horizontal wind of a gust lasting ``checks.SUSTAINED_S`` or more added to
+    the steady wind at ``clearance_m`` above the ground (0 without one): what the mean-wind check
+    meets at any height, since a gust blows the same at every height."""
+    from .checks import SUSTAINED_S
+
+    e, n = (v * wind_factor(clearance_m) for v in wind.steady_mps[:2])
+    out = 0.0
+    for g in getattr(wind, "gusts", ()):
+        d = np.asarray(g.direction, float)
+        if 2.0 * g.rise_s + g.hold_s >= SUSTAINED_S and (size := np.linalg.norm(d)) > 0:
+            de, dn = d[:2] / size * g.magnitude_mps
+            out = max(out, math.hypot(e + de, n + dn))
+    return out
+
+
 def _where(f: Failure) -> str:
     at = f"at {f.along_track_m:.0f} m along the path" if f.along_track_m is not None else ""
     at += f", t = {f.t_s:.1f} s" if f.t_s is not None and f.source == "nominal" else ""
@@ -248,39 +267,32 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
                 )
             else:
                 sc = _lift(sc, new)
-                changes.append(
-                    _change(
-                        "clearance",
-                        f,
-                        old,
-                        new,
-                        "m",
-                        f"{what}: a larger clearance above the terrain",
-                        length,
-                    )
-                )
+                why = f"{what}: a larger clearance above the terrain"
+                changes.append(_change("clearance", f, old, new, "m", why, length))
                 limit = None
-        elif kind == "ceiling":
-            old = sc.airspace.ceiling_agl_m
+        elif kind in ("ceiling", "service_ceiling"):  # above ground; above sea level
+            agl = kind == "ceiling"
+            key = "ceiling_agl_m" if agl else "ceiling_amsl_m"
+            old = getattr(sc.airspace, key)
+            if not math.isfinite(old):  # no such ceiling planned with: nothing to lower
+                continue
             new = round(old - grow, 2)
-            if new - sc.airspace.min_clearance_m < 1.0:
+            m = sc.mission
+            low = (
+                sc.airspace.min_clearance_m
+                if agl
+                else max(p[2] for p in (m.takeoff_m, m.landing_m))
+            )
+            if new - low < 1.0:
+                below = "clearance" if agl else "take-off or landing point (m above sea level)"
                 limit = (
-                    f"ceiling: {what}; a ceiling of {new:g} m is less than 1 m above the "
-                    f"{sc.airspace.min_clearance_m:g} m clearance, no room for any path"
+                    f"{kind.replace('_', ' ')}: {what}; a ceiling of {new:g} m is less than 1 m "
+                    f"above the {low:g} m {below}, no room for any path"
                 )
             else:
-                sc = replace(sc, airspace=replace(sc.airspace, ceiling_agl_m=new))
-                changes.append(
-                    _change(
-                        "ceiling",
-                        f,
-                        old,
-                        new,
-                        "m",
-                        f"{what}: keep further under the ceiling",
-                        length,
-                    )
-                )
+                sc = replace(sc, airspace=replace(sc.airspace, **{key: new}))
+                why = f"{what}: keep further under the {kind.replace('_', ' ')}"
+                changes.append(_change(kind, f, old, new, "m", why, length))
                 limit = None
         elif kind == "obstacle_margin" or (kind == "cross_track" and _beside(o, f, pp)):
             if "obstacle_margin" in done:
@@ -289,17 +301,8 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
             new = round(old + ((f.value or 1.0) if kind == "cross_track" else grow), 2)
             pp = replace(pp, obstacle_margin_m=new)
             beside = " beside an obstacle" if kind == "cross_track" else ""
-            changes.append(
-                _change(
-                    "obstacle_margin",
-                    f,
-                    old,
-                    new,
-                    "m",
-                    f"{what}{beside}: a larger margin from the obstacles",
-                    length,
-                )
-            )
+            why = f"{what}{beside}: a larger margin from the obstacles"
+            changes.append(_change("obstacle_margin", f, old, new, "m", why, length))
             done.add("obstacle_margin")
             limit = None
         elif kind == "cross_track":
@@ -320,17 +323,8 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
             w = replace(w, fuel=round(w.fuel * HEAVIER, 4))
             cp = replace(cp, climb_factor=round(cp.climb_factor * HEAVIER, 4))
             new = {"fuel": w.fuel, "climb_factor": cp.climb_factor}
-            changes.append(
-                _change(
-                    "energy_weights",
-                    f,
-                    old,
-                    new,
-                    "",
-                    f"{what}{_energy(o, f)}: more weight on length and climb, for less energy",
-                    length,
-                )
-            )
+            why = f"{what}{_energy(o, f)}: more weight on length and climb, for less energy"
+            changes.append(_change("energy_weights", f, old, new, "", why, length))
             done.add("energy")
             limit = None
         elif kind == "wind":
@@ -342,6 +336,12 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
                     f"vehicle's {lim:g} m/s limit; the steady winds drawn for them blow at every "
                     "altitude, no path can meet it"
                 )
+            elif (held := _held_gust(o.wind, sc.airspace.min_clearance_m)) > lim:
+                limit = (
+                    f"mean wind: a gust held a minute or more blows {held:.3g} m/s with the steady "
+                    f"wind at the lowest height any path may fly (gusts are not weaker lower "
+                    f"down), above the vehicle's {lim:g} m/s limit; no path can meet it"
+                )
             elif (low := steady * wind_factor(sc.airspace.min_clearance_m)) > lim:
                 limit = (
                     f"mean wind: the steady wind of {steady:.3g} m/s (at 10 m) blows at "
@@ -351,50 +351,24 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
             else:
                 old = w.altitude
                 w = replace(w, altitude=round(w.altitude * HEAVIER, 4))
-                changes.append(
-                    _change(
-                        "altitude_weight",
-                        f,
-                        old,
-                        w.altitude,
-                        "",
-                        f"{what}: more weight on flying low, where the wind is weaker",
-                        length,
-                    )
-                )
+                why = f"{what}: more weight on flying low, where the wind is weaker"
+                changes.append(_change("altitude_weight", f, old, w.altitude, "", why, length))
                 limit = None
         elif pp.constraints == "soft":  # the penalties let the plan break a limit
             if "constraints" in done:
                 continue
-            changes.append(
-                _change(
-                    "constraints",
-                    f,
-                    "soft",
-                    "hard",
-                    "",
-                    f"{f.check} failed: the "
-                    "soft penalties let the plan break a limit; compare the "
-                    "candidates by the feasibility rules",
-                    length,
-                )
+            why = (
+                f"{f.check} failed: the soft penalties let the plan break a limit; compare the "
+                "candidates by the feasibility rules"
             )
+            changes.append(_change("constraints", f, "soft", "hard", "", why, length))
             pp = replace(pp, constraints="hard")
             done.add("constraints")
             limit = None
         elif not changes:  # reseed: the plan broke a limit; search again from it, another seed
             what = f"{f.check} failed"
-            changes.append(
-                _change(
-                    "reseed",
-                    f,
-                    None,
-                    None,
-                    "",
-                    f"{what}: search again from the previous best with another seed",
-                    length,
-                )
-            )
+            why = f"{what}: search again from the previous best with another seed"
+            changes.append(_change("reseed", f, None, None, "", why, length))
             limit = None
         if limit is not None:
             return setup, changes, limit
