@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import re
 import warnings
 from pathlib import Path
 
@@ -183,7 +184,16 @@ class _Frame:
         else:
             self.crs = ds.crs
             unit = 1.0
-            if ds.crs is not None:
+            if ds.crs is not None and not ds.crs.is_projected and not _on_earth(ds):
+                # an engineering CRS (LOCAL_CS: photogrammetry's "local coordinates"): no
+                # transformation to WGS84, so no georeference; metres, as without a CRS
+                unit = _local_unit(ds.crs)
+                self.crs, assumed_metres = None, True
+                self.note = (
+                    f"its coordinate system {_crs_title(ds.crs)} is local, with no "
+                    "transformation to WGS84: read as metres, without latitude or longitude"
+                )
+            elif ds.crs is not None:
                 with contextlib.suppress(Exception):
                     unit = float(ds.crs.linear_units_factor[1])
             if unit != 1.0:
@@ -201,6 +211,10 @@ class _Frame:
             raise impossible(label, ds, "it has no extent on the ground")
         self.rect = (x0, y0, x1, y1)  # DEM extent in self.crs
         self.assumed_metres = assumed_metres
+
+    @property
+    def georeferenced(self) -> bool:
+        return self.crs is not None
 
     @property
     def size(self) -> tuple[float, float]:
@@ -230,6 +244,34 @@ class _Frame:
         col1 = min(ds.width, math.ceil(max(c0, c1)) + margin)
         row1 = min(ds.height, math.ceil(max(r0, r1)) + margin)
         return Window(col0, row0, col1 - col0, row1 - row0)
+
+
+def _on_earth(ds) -> bool:
+    """Whether a DEM's CRS (neither geographic nor projected) transforms to WGS84 at its centre."""
+    from rasterio.warp import transform as warp_transform
+
+    left, bottom, right, top = bounds(ds)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            lon, lat = warp_transform(
+                ds.crs, "EPSG:4326", [0.5 * (left + right)], [0.5 * (bottom + top)]
+            )
+    except Exception:  # PROJ: "Cannot find coordinate operations"
+        return False
+    return bool(np.isfinite(lon[0]) and np.isfinite(lat[0]))
+
+
+def _local_unit(crs) -> float:
+    """Metres per unit of a local (engineering) CRS, from its WKT's first UNIT (1 if none)."""
+    found = re.search(r'UNIT\["[^"]*",\s*([0-9.eE+-]+)', crs.to_wkt())
+    return float(found.group(1)) if found else 1.0
+
+
+def _crs_title(crs) -> str:
+    """A CRS's name as its WKT gives it (``"Arbitrary (m)"``), or its short text."""
+    found = re.match(r'\s*\w+\["([^"]*)"', crs.to_wkt())
+    return f'"{found.group(1)}"' if found else crs_name(crs)
 
 
 def dem_extent_m(spec: str, base_dir: Path | None = None) -> tuple[float, float]:
@@ -385,7 +427,7 @@ def _resampled(ds, frame, label, factor, rect, shape):
                 values,
                 dst,
                 src_transform=src_t,
-                src_crs=ds.crs if ds.crs is not None else work_crs,
+                src_crs=ds.crs if frame.crs is not None else work_crs,
                 src_nodata=np.nan,
                 dst_transform=dst_t,
                 dst_crs=work_crs,

@@ -215,7 +215,7 @@ def read_prisms(
     if not georeferenced(terrain):
         raise InputError(
             f"{label}: a GIS file needs a terrain with a coordinate system, and this one has "
-            "none (synthetic terrain, or a DEM without a CRS); use a georeferenced DEM"
+            "none (synthetic terrain, or a DEM without a CRS or with a local one); use a georeferenced DEM"
         )
     if kind == "building" and height is None and height_key is None:
         height_key = "height"
@@ -351,7 +351,7 @@ def geographic_point(r, key: str, table: dict, n: int, terrain: Terrain | None):
         raise r.err(
             key,
             "a latitude and longitude need a terrain with a coordinate system, and this one has "
-            "none (synthetic terrain, or a DEM without a CRS)",
+            "none (synthetic terrain, or a DEM without a CRS or with a local one)",
             "give the point in metres, [x, y, …], or use a georeferenced DEM",
         )
     xy = geographic_to_local(terrain, lat, lon)
