@@ -70,7 +70,7 @@ from .dem_formats import (
     read_heights,
     transform_points,
 )
-from .dem_grid import cell_centre_grid, geographic_frame
+from .dem_grid import cell_centre_grid, geodetic_datum, geographic_frame
 from .errors import DemError
 from .terrain import Terrain
 
@@ -114,6 +114,7 @@ class _Frame:
         self.geographic = bool(ds.crs is not None and ds.crs.is_geographic)
         self.reprojected = self.geographic
         if self.geographic:
+            geodetic_datum(ds.crs, label)  # degrees, or a one-line DemError
             tol_x, tol_y = abs(ds.res[0]), abs(ds.res[1])
             if bottom < -90.0 - tol_y or top > 90.0 + tol_y:
                 raise impossible(label, ds, "latitudes beyond ±90°")

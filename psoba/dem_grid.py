@@ -8,9 +8,10 @@ between them it is the bilinear interpolation of the four cells around.
 The local frame maps the DEM's grid affinely, so that its cell centres fall on a regular grid:
     - a DEM in ground metres (a projected CRS in metres, or no CRS): its own CRS, shifted so that
       the window's south-west corner is the origin;
-    - a geographic DEM (degrees): an equirectangular projection (``+proj=eqc``, WGS84) whose
-      origin is the window's south-west corner and whose scales are the ground's at the
-      window's centre: east–west N·cos φ, north–south the meridian radius M, metres per radian.
+    - a geographic DEM (degrees): an equirectangular projection (``+proj=eqc``) on the DEM's
+      own datum (so that PROJ applies its datum shift to WGS84: Tokyo's is 463 m), whose
+      origin is the window's south-west corner and whose scales are the ground's (on the
+      DEM's ellipsoid) at the window's centre: east–west N·cos φ, north–south the meridian radius M, metres per radian.
       Across a window of half-depth h the east–west scale departs by tan φ · h / M from the
       ground's (0.04 % at the edges of a 6 km window at 36.6° N). Within 6.6° of the equator,
       where N·cos φ > M, the east–west scale is M (0.67 % short on the equator). Where a scale
@@ -21,6 +22,7 @@ The local frame maps the DEM's grid affinely, so that its cell centres fall on a
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 
@@ -28,14 +30,47 @@ from .dem_formats import lazy_rasterio, read_heights, transform_points
 
 _A, _F = 6378137.0, 1 / 298.257223563
 _E2 = _F * (2 - _F)
+_DEG = math.pi / 180.0
 _TOL = 1e-6  # of a cell: a window edge this close to a cell centre is on it
 
 
 def wgs84_radii(lat_deg: float) -> tuple[float, float]:
     """WGS84 (meridian radius M, prime-vertical radius N) at a geodetic latitude, metres."""
-    w = 1.0 - _E2 * math.sin(math.radians(lat_deg)) ** 2
-    n = _A / math.sqrt(w)
-    return n * (1.0 - _E2) / w, n
+    return radii(lat_deg)
+
+
+_WGS84_DATUM = re.compile(r'^GEOGCS\["[^"]*",DATUM\["WGS_1984",.*PRIMEM\["Greenwich",0[,\]]', re.S)
+_SPHEROID = re.compile(r'SPHEROID\["[^"]*",\s*([0-9.eE+-]+),\s*([0-9.eE+-]+)')
+
+
+def radii(lat_deg: float, a: float = _A, inv_f: float = 1 / _F) -> tuple[float, float]:
+    """(meridian radius M, prime-vertical radius N) at a geodetic latitude on the ellipsoid of
+    semi-major axis ``a`` and inverse flattening ``inv_f`` (WGS84's by default), metres."""
+    e2 = _E2 if (a, inv_f) == (_A, 1 / _F) else (2 - 1 / inv_f) / inv_f if inv_f else 0.0
+    w = 1.0 - e2 * math.sin(math.radians(lat_deg)) ** 2
+    n = a / math.sqrt(w)
+    return n * (1.0 - e2) / w, n
+
+
+def geodetic_datum(crs, label):
+    """(wgs84, a, inv_f, base WKT) of a geographic DEM's CRS: whether its datum is WGS84 (its
+    degrees are WGS84's), its ellipsoid, and its WKT (GEOGCS) to build its local frame on.
+    Longitudes and latitudes in another unit than degrees are a one-line DemError."""
+    from .errors import DemError
+
+    wkt = crs.to_wkt()
+    unit = re.search(r'UNIT\["([^"]*)",\s*([0-9.eE+-]+)', wkt)
+    if not (wkt.startswith("GEOGCS[") and unit and abs(float(unit.group(2)) / _DEG - 1) < 1e-9):
+        what = unit.group(1) if unit else "an unknown unit"
+        raise DemError(
+            f"{label}: its longitudes and latitudes are in {what}, not degrees; warp it to "
+            "degrees (gdalwarp -t_srs EPSG:4326)"
+        )
+    if _WGS84_DATUM.match(wkt):
+        return True, _A, 1 / _F, wkt
+    found = _SPHEROID.search(wkt)
+    a, inv_f = (float(found.group(1)), float(found.group(2))) if found else (_A, 1 / _F)
+    return False, a, inv_f, wkt
 
 
 def geographic_frame(frame, ds, window, tolerance):
@@ -49,6 +84,7 @@ def geographic_frame(frame, ds, window, tolerance):
     window in longitude and latitude, its origin (lon0, lat0) and the scales, metres per degree
     of longitude and latitude."""
     rasterio = lazy_rasterio()
+    wgs84, a, inv_f, base = geodetic_datum(ds.crs, frame.label)
     if window is None:
         t = ds.transform
         lons = (t.c + 0.5 * t.a, t.c + (ds.width - 0.5) * t.a)
@@ -57,19 +93,34 @@ def geographic_frame(frame, ds, window, tolerance):
         lat_c = 0.5 * (lats[0] + lats[1])
     else:
         x0, y0, x1, y1 = window
+        # the window's corner in the DEM's own degrees (through its datum shift, if any)
         lon, lat = transform_points(
-            frame.label, frame.crs, "EPSG:4326", [x0, 0.5 * (x0 + x1)], [y0, 0.5 * (y0 + y1)]
+            frame.label,
+            frame.crs,
+            "EPSG:4326" if wgs84 else ds.crs,
+            [x0, 0.5 * (x0 + x1)],
+            [y0, 0.5 * (y0 + y1)],
         )
         lon0, lat0, lat_c = float(lon[0]), float(lat[0]), float(lat[1])
-    m, n = wgs84_radii(lat_c)
+    m, n = radii(lat_c, a, inv_f)
     east = n * math.cos(math.radians(lat_c))
     rc = min(1.0, east / m)
     # PROJ's eqc is spherical with the ellipsoid's semi-major axis a: x = a·rc·Δλ, y = a·Δφ;
     # a unit of a/M metres makes them M·rc·Δλ and M·Δφ.
-    crs = rasterio.crs.CRS.from_proj4(
-        f"+proj=eqc +lat_ts={math.degrees(math.acos(rc)):.15g} +lat_0={lat0:.15g} "
-        f"+lon_0={lon0:.15g} +x_0=0 +y_0=0 +ellps=WGS84 +to_meter={_A / m:.17g} +no_defs"
-    )
+    if wgs84:
+        crs = rasterio.crs.CRS.from_proj4(
+            f"+proj=eqc +lat_ts={math.degrees(math.acos(rc)):.15g} +lat_0={lat0:.15g} "
+            f"+lon_0={lon0:.15g} +x_0=0 +y_0=0 +ellps=WGS84 +to_meter={_A / m:.17g} +no_defs"
+        )
+    else:  # on the DEM's own datum, so that PROJ shifts it to WGS84 and back
+        crs = rasterio.crs.CRS.from_wkt(
+            f'PROJCS["local equirectangular",{base},PROJECTION["Equirectangular"],'
+            f'PARAMETER["latitude_of_origin",{lat0:.15g}],'
+            f'PARAMETER["central_meridian",{lon0:.15g}],'
+            f'PARAMETER["standard_parallel_1",{math.degrees(math.acos(rc)):.15g}],'
+            'PARAMETER["false_easting",0],PARAMETER["false_northing",0],'
+            f'UNIT["local metre",{a / m:.17g}],AXIS["Easting",EAST],AXIS["Northing",NORTH]]'
+        )
     k = math.pi / 180.0
     scale = (m * rc * k, m * k)
     if window is None:
@@ -77,7 +128,7 @@ def geographic_frame(frame, ds, window, tolerance):
     else:
         rect = (lon0, lat0, lon0 + (x1 - x0) / scale[0], lat0 + (y1 - y0) / scale[1])
     for lat in (rect[1], rect[3]):  # the scales are furthest off at the window's edges
-        m_at, n_at = wgs84_radii(lat)
+        m_at, n_at = radii(lat, a, inv_f)
         east_at = n_at * math.cos(math.radians(lat))
         if max(abs(m * rc / east_at - 1.0), abs(m / m_at - 1.0)) > tolerance:
             return None
