@@ -24,8 +24,13 @@ The nodes
     One on every cell centre under the window and just beyond it (:mod:`psoba.dem_grid`),
     holding the cell's value: the terrain reproduces the DEM. A geographic DEM's terrain is on
     an equirectangular frame at the window (its cells fall on a regular grid there). A DEM read
-    as block means, or in projected units that are not ground metres, is resampled bilinearly
-    onto nodes spaced like its cells (or blocks), the first and last on the window's edges.
+    in blocks (below, "Size"), or in projected units that are not ground metres, is resampled
+    onto nodes spaced like its cells (or blocks), the first and last on the window's edges, so
+    that the terrain is nowhere below the DEM's cells: each cell (or block) first takes the
+    highest of the 3 × 3 around it, then each node the highest of those it covers
+    (``Resampling.max``). Bilinear interpolation between nodes never lies below the cell under
+    a point, nor below the bilinear surface of the cells; on a slope the terrain lies up to
+    about 1.5 cells' (two blocks') rise above the DEM. A peak or a wall is never lowered.
 
 Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
@@ -40,9 +45,11 @@ Heights
     are read as well as north first; a geographic DEM past 180° of longitude is refused.
 
 Size
-    A window of more than ``MAX_DEM_NODES`` nodes is read as the means of f × f blocks of cells
-    (the least f that fits; nodata and implausible cells left out), in strips, and the terrain's
-    ``source`` says so.
+    A window of more than ``MAX_DEM_NODES`` nodes is read as the highest cell of each f × f
+    block of cells (the least f that fits; nodata and implausible cells left out), in strips,
+    and resampled as above; the terrain's ``source`` says so. Block means would lower walls
+    and peaks (a 3 m wall 30 m high read as a 17 m hump), and the clearance checks, which
+    trust the terrain, would pass a flight through the DEM's own ground.
 """
 
 from __future__ import annotations
@@ -78,7 +85,7 @@ MAX_NODATA_FRACTION = 0.5
 # At most this many terrain nodes (2048 × 2048): a run holds 150 to 190 bytes a node (the heights,
 # their differences and interpolation coefficients, the summary's slope grid): 0.84 GB at its
 # peak for a 6000 × 6000 DEM read at 2001 × 2001 (3000 × 3000 read whole: 1.39 GB). A larger
-# DEM (or window) is read in blocks of f × f cells averaged per node, and its source says so.
+# DEM (or window) is read as the highest cell of f × f blocks, and its source says so.
 MAX_DEM_NODES = 2048 * 2048
 # A projected CRS is taken as ground metres when one of its units is within 0.5 % of a metre
 # along both axes, at right angles to 0.3°, at the DEM's centre and corners (UTM: 0.1 % at
@@ -381,8 +388,14 @@ def load_dem(
             )
         if factor > 1:
             notes.append(
-                f"decimated: {factor} × {factor} cells averaged per node, to stay within "
-                f"{MAX_DEM_NODES:,} nodes"
+                f"decimated to stay within {MAX_DEM_NODES:,} nodes: nodes {factor} cells apart, "
+                "each the highest cell within about a node of it, so that the terrain is nowhere "
+                "below the DEM's cells (on a slope, up to about two nodes' rise above them)"
+            )
+        elif resampled:
+            notes.append(
+                "each node the highest cell within about a cell of it, so that the terrain is "
+                "nowhere below the DEM's cells (on a slope, up to about 1.5 cells' rise above them)"
             )
         return Terrain(
             heights,
@@ -399,8 +412,8 @@ def load_dem(
 
 
 def _resampled(ds, frame, label, factor, rect, shape):
-    """The heights of a window of a DEM resampled bilinearly onto nodes spaced like its cells
-    (or its f × f blocks), the first and last on the window's edges: for a DEM read as block
+    """The heights of a window of a DEM resampled onto nodes spaced like its cells (or its f × f
+    blocks) so that the terrain is nowhere below its cells (the module's "The nodes"), the first and last on the window's edges: for a DEM read as block
     means, or one whose projected CRS is not in ground metres. Returns (heights south row
     first, NaN where missing; dx, dy)."""
     from rasterio.enums import Resampling
@@ -413,6 +426,9 @@ def _resampled(ds, frame, label, factor, rect, shape):
     if win.width < 1 or win.height < 1:
         raise DemError(f"{label}: the window covers no cell of the DEM; give a window inside it")
     values, src_t = read_heights(ds, win, factor, label)
+    # each cell (or block) the highest of the 3 × 3 around it, then each node the highest of
+    # those it covers: the terrain between nodes is nowhere below the DEM (the module's "Size")
+    values = _dilated(values)
     if src_t.e > 0:  # rows stored south to north: north first, as reproject reads them
         values = values[::-1]
         src_t = src_t * src_t.translation(0, values.shape[0]) * src_t.scale(1, -1)
@@ -433,10 +449,20 @@ def _resampled(ds, frame, label, factor, rect, shape):
                 dst_transform=dst_t,
                 dst_crs=work_crs,
                 dst_nodata=np.nan,
-                resampling=Resampling.bilinear,
+                resampling=Resampling.max,
             )
     # rasterio rows run north to south; the terrain's run south to north.
     return dst[::-1].copy(), dx, dy
+
+
+def _dilated(values: np.ndarray) -> np.ndarray:
+    """Each finite cell of a grid the highest finite cell of the 3 × 3 around it (a NaN cell, a
+    nodata one, stays NaN: it is filled, and counted, later)."""
+    from scipy.ndimage import maximum_filter
+
+    missing = np.isnan(values)
+    high = maximum_filter(np.where(missing, -np.inf, values), size=3, mode="nearest")
+    return np.where(missing, np.nan, high)
 
 
 def _require_crs(terrain: Terrain) -> None:

@@ -292,7 +292,7 @@ def height_units(ds, label: str) -> tuple[float, float, str]:
 def read_heights(ds, win, factor: int, label: str):
     """The window's heights in metres (float64, NaN where nodata or implausible: after the
     band's scale, offset and unit, :func:`height_units`) and their transform; with ``factor``
-    > 1 the means of its factor × factor blocks, read in strips of about 256 rows so that no
+    > 1 the highest cell of each of its factor × factor blocks, read in strips of about 256 rows so that no
     more than the result and one strip are ever in memory."""
     rasterio = lazy_rasterio()
     from rasterio.windows import Window
@@ -325,8 +325,8 @@ def read_heights(ds, win, factor: int, label: str):
         padded = np.full((rows * factor, out_w * factor), np.nan)
         padded[: strip.shape[0], :w] = strip
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a block of nodata only: its mean is NaN
-            blocks = np.nanmean(padded.reshape(rows, factor, out_w, factor), axis=(1, 3))
+            warnings.simplefilter("ignore")  # a block of nodata only: its maximum is NaN
+            blocks = np.nanmax(padded.reshape(rows, factor, out_w, factor), axis=(1, 3))
         out[r0 // factor : r0 // factor + rows] = blocks
     return out, t @ t.scale(factor)
 

@@ -283,11 +283,14 @@ def test_a_crs_whose_units_are_not_ground_metres_is_reprojected(tmp_path, crs, c
     pts = np.random.default_rng(8).uniform(
         [0.1 * ter.width_m, 0.1 * ter.depth_m], [0.9 * ter.width_m, 0.9 * ter.depth_m], (50, 2)
     )
-    step = np.array([1.0, 0.0])
-    east = ter.height(pts + step) - ter.height(pts)
-    north = ter.height(pts + step[::-1]) - ter.height(pts)
-    np.testing.assert_allclose(east, 0.1, rtol=0.02)
-    np.testing.assert_allclose(north, 0.05, rtol=0.03)
+    # (each node the highest cell within about a cell of it: the plane raised by about 1.5
+    # cells' rise, so the slopes are a least-squares plane's, the heights within a cell's rise)
+    h = ter.height(pts)
+    design = np.column_stack([np.ones(len(pts)), pts])
+    coef, *_ = np.linalg.lstsq(design, h, rcond=None)
+    # (19 % off in Mercator units at 36° N; 3.3 times in feet)
+    assert coef[1] == pytest.approx(0.1, rel=0.08) and coef[2] == pytest.approx(0.05, rel=0.08)
+    assert np.max(np.abs(h - design @ coef)) < 0.1 * cell * k
     if crs == "EPSG:3857":
         assert k == pytest.approx(np.cos(np.radians(36.0)), rel=2e-3)  # 19 % short per unit
 
@@ -320,7 +323,7 @@ def test_a_georeference_impossible_for_its_crs_is_one_line(tmp_path, crs, origin
 
 
 # ------------------------------------------------------------ big DEMs
-def test_a_dem_over_the_node_budget_is_read_as_block_means(tmp_path, monkeypatch):
+def test_a_dem_over_the_node_budget_is_read_as_block_maxima(tmp_path, monkeypatch):
     import psoba.dem
 
     path = projected_plane_tif(tmp_path, cell=10.0, shape=(120, 150))
@@ -329,18 +332,19 @@ def test_a_dem_over_the_node_budget_is_read_as_block_means(tmp_path, monkeypatch
     ter = load_dem(str(path))
     # 150 × 120 nodes would be 18 000: blocks of 3 × 3 cells give 50 × 41 nodes, 30 m apart
     assert ter.shape[0] * ter.shape[1] <= 2500 < full.shape[0] * full.shape[1]
-    assert "decimated: 3 × 3 cells averaged per node" in ter.source
+    assert "decimated to stay within 2,500 nodes: nodes 3 cells apart" in ter.source
     assert ter.dx_m == pytest.approx(30.0, rel=0.01) and ter.width_m == pytest.approx(full.width_m)
-    # the mean of a plane over a block is the plane at the block's centre: the same heights
-    # (but for the outermost block, whose centre lies a cell inside the extent's edge)
-    pts = np.random.default_rng(9).uniform([30, 30], [ter.width_m - 30, ter.depth_m - 30], (200, 2))
-    np.testing.assert_allclose(ter.height(pts), plane(pts[:, 0], pts[:, 1]), atol=1e-3)
+    # each node the highest cell within about a node of it: never below the plane, and at most
+    # two nodes' rise (0.15 m/m × 60 m) above it
+    pts = np.random.default_rng(9).uniform([0, 0], [ter.width_m, ter.depth_m], (200, 2))
+    above = ter.height(pts) - plane(pts[:, 0], pts[:, 1])
+    assert above.min() >= -1e-3 and above.max() <= 9.0
 
 
 def test_block_means_leave_nodata_and_impossible_heights_out(tmp_path, monkeypatch):
     import psoba.dem
 
-    holes = [(r, c) for r in range(30, 33) for c in range(30, 33)]  # one block of nodata
+    holes = [(r, c) for r in range(30, 37) for c in range(30, 37)]  # a block of nodata or more
     path = projected_plane_tif(tmp_path, nodata_cells=holes, cell=10.0, shape=(90, 90))
     with rasterio.open(path, "r+") as ds:  # and an undeclared void of −32768 in another block
         ds.write(np.full((1, 1), -32768.0, dtype=np.float32), 1, window=((60, 61), (60, 61)))
@@ -349,4 +353,5 @@ def test_block_means_leave_nodata_and_impossible_heights_out(tmp_path, monkeypat
     assert "decimated" in ter.source and ter.filled_cells >= 1
     assert ter.elevation_range_m[0] > 90.0  # neither −9999 nor −32768 was averaged into a height
     pts = np.array([[600.0, 280.0], [300.0, 570.0]])
-    np.testing.assert_allclose(ter.height(pts), plane(pts[:, 0], pts[:, 1]), atol=1.0)
+    above = ter.height(pts) - plane(pts[:, 0], pts[:, 1])  # block maxima: above the plane
+    assert above.min() >= -1e-3 and above.max() <= 9.0

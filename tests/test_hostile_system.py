@@ -152,7 +152,7 @@ def ground_metres(d: Path, result) -> None:
 
 
 def decimated(d: Path, result) -> None:
-    assert "decimated: 3 × 3 cells averaged per node" in result.out
+    assert "decimated to stay within 2,601 nodes: nodes 3 cells apart" in result.out
     assert "51 × 51 nodes at 3.0 × 3.0 m" in result.out
 
 
