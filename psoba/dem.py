@@ -79,6 +79,7 @@ from .dem_formats import (
 )
 from .dem_grid import cell_centre_grid, geodetic_datum, geographic_frame
 from .errors import DemError
+from .scene_ranges import scene_range
 from .terrain import Terrain
 
 MAX_NODATA_FRACTION = 0.5
@@ -219,6 +220,16 @@ class _Frame:
             raise impossible(label, ds, "it has no extent on the ground")
         self.rect = (x0, y0, x1, y1)  # DEM extent in self.crs
         self.assumed_metres = assumed_metres
+        if assumed_metres and not self.note:
+            self.note = "no coordinate system: its units taken as metres"
+            low = scene_range("terrain.extent").low
+            if min(x1 - x0, y1 - y0) < low:  # degrees, most likely (an .asc without its .prj)
+                raise DemError(
+                    f"{label}: has no coordinate system, so its units were taken as metres, "
+                    f"which makes it {x1 - x0:.6g} m × {y1 - y0:.6g} m, under {low:g} m a side; "
+                    "if its units are degrees or feet, give it its coordinate system (a .prj "
+                    "beside an .asc, or gdal_edit.py -a_srs EPSG:4326)"
+                )
 
     @property
     def georeferenced(self) -> bool:

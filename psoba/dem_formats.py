@@ -125,7 +125,7 @@ def _open_npz(data, label: str):
         cell = _npz_cell(data["cell_m"], label)
         crs = _npz_crs(data["crs"], label) if "crs" in keys else None
         transform = from_origin(0.0, ny * cell, cell, cell)
-        return _memfile_from_array(elev, transform, crs, nodata=None), crs is None
+        return _memfile_from_array(elev, transform, crs, nodata=None), False  # metres, as told
     if {"xmin", "xmax", "ymin", "ymax"} <= keys:
         xs = sorted(float(np.asarray(data[k])) for k in ("xmin", "xmax"))
         ys = sorted(float(np.asarray(data[k])) for k in ("ymin", "ymax"))
@@ -149,7 +149,9 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
     """Open a DEM as a rasterio dataset.
 
     Yields (dataset, label, assumed_metres): ``assumed_metres`` is true where the file has no
-    coordinate system and its units are taken as metres.
+    coordinate system and its units are taken as metres (an .npz's ``cell_m`` says metres). A
+    raster without a geotransform (a plain image TIFF) is a one-line DemError: GDAL would give
+    it 1-unit cells and read it upside down.
     """
     rasterio = lazy_rasterio()
     if spec.startswith("builtin:"):
@@ -196,13 +198,15 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
             f"{label}: unknown DEM format {suffix or '(no suffix)'!r}; give a {FORMATS} file"
         )
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
             ds = rasterio.open(path)
     except rasterio.errors.RasterioError as exc:
         hint = " (an SRTM tile must keep its name, like N36W085.hgt)" if suffix == ".hgt" else ""
         raise DemError(f"{label}: not a readable DEM{hint}: {first_line(exc)}") from None
     with ds:
+        if any(issubclass(w.category, rasterio.errors.NotGeoreferencedWarning) for w in said):
+            _not_georeferenced(ds, label)
         if ds.count < 1 or ds.width < 2 or ds.height < 2:
             raise DemError(f"{label}: no elevation band of at least 2 × 2 cells in this file")
         if ds.transform.b != 0 or ds.transform.d != 0:
@@ -215,6 +219,21 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
                 "north-up (gdalwarp)"
             )
         yield ds, label, ds.crs is None
+
+
+def _not_georeferenced(ds, label: str):
+    """The one-line DemError for a raster without a geotransform (a plain image TIFF, or one
+    placed by ground control points only): its cells' size and which way is north are unknown."""
+    how = (
+        "it is placed by ground control points only, which are not read"
+        if ds.gcps[0]
+        else "no geotransform: neither its corner coordinates nor its cell size"
+    )
+    raise DemError(
+        f"{label}: has no georeference ({how}), so its cells' size and which row is north are "
+        "unknown; give it them (gdal_translate -a_ullr … -a_srs …, or gdalwarp for control "
+        "points), or save the grid as an .npz with 'cell_m' (rows north first)"
+    )
 
 
 # ------------------------------------------------------------------ heights
