@@ -12,7 +12,7 @@ The local frame
     when the scene gives no window). The window is given in the DEM's frame: a projected DEM
     whose units are ground metres keeps its own CRS. A geographic DEM (degrees), or a projected
     one whose units are not ground metres (Web Mercator, feet, equirectangular:
-    :func:`psoba.dem_formats.ground_scale`), is placed on a transverse Mercator centred on the
+    :func:`psoba.dem_frame.ground_scale`), is placed on a transverse Mercator centred on the
     DEM (scale 1 on its central meridian, under 0.01 % off within 100 km), and "the DEM's
     extent" is then the largest north-aligned rectangle inside its projected outline.
     Coordinates impossible for the DEM's CRS are a one-line DemError. Either way the extent is
@@ -54,9 +54,7 @@ Size
 
 from __future__ import annotations
 
-import contextlib
 import math
-import re
 import warnings
 from pathlib import Path
 
@@ -67,19 +65,14 @@ from .dem_formats import (
     FORMATS,
     MAX_PLAUSIBLE_M,
     MIN_PLAUSIBLE_M,
-    bounds,
-    crs_name,
-    ground_scale,
     height_units,
-    impossible,
     lazy_rasterio,
     open_dem,
     read_heights,
-    transform_points,
 )
-from .dem_grid import cell_centre_grid, geodetic_datum, geographic_frame
+from .dem_frame import GROUND_SCALE_TOLERANCE, Frame
+from .dem_grid import cell_centre_grid, geographic_frame
 from .errors import DemError
-from .scene_ranges import scene_range
 from .terrain import Terrain
 
 MAX_NODATA_FRACTION = 0.5
@@ -88,11 +81,6 @@ MAX_NODATA_FRACTION = 0.5
 # peak for a 6000 × 6000 DEM read at 2001 × 2001 (3000 × 3000 read whole: 1.39 GB). A larger
 # DEM (or window) is read as the highest cell of f × f blocks, and its source says so.
 MAX_DEM_NODES = 2048 * 2048
-# A projected CRS is taken as ground metres when one of its units is within 0.5 % of a metre
-# along both axes, at right angles to 0.3°, at the DEM's centre and corners (UTM: 0.1 % at
-# worst; Web Mercator at 36° N: 23.6 %); otherwise the DEM is reprojected like a geographic one.
-GROUND_SCALE_TOLERANCE = 0.005
-GROUND_SKEW_DEG = 0.3
 __all__ = [
     "BUILTIN_DEMS",
     "FORMATS",
@@ -108,195 +96,10 @@ __all__ = [
 _METRIC_STAND_IN = "+proj=eqc +lat_ts=0 +lon_0=0 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs"
 
 
-# ------------------------------------------------------------------ frames
-class _Frame:
-    """The DEM's metric frame: a CRS, the transforms to it, and the DEM's rectangle in it."""
-
-    def __init__(self, ds, label: str, assumed_metres: bool) -> None:
-        rasterio = lazy_rasterio()
-
-        self.src_crs = ds.crs
-        self.label = label
-        self.note = ""  # how the DEM's coordinates were taken, when it is not plain
-        left, bottom, right, top = bounds(ds)
-        self.geographic = bool(ds.crs is not None and ds.crs.is_geographic)
-        self.reprojected = self.geographic
-        if self.geographic:
-            geodetic_datum(ds.crs, label)  # degrees, or a one-line DemError
-            tol_x, tol_y = abs(ds.res[0]), abs(ds.res[1])
-            if bottom < -90.0 - tol_y or top > 90.0 + tol_y:
-                raise impossible(label, ds, "latitudes beyond ±90°")
-            if left < -180.0 - tol_x or right > 360.0 + tol_x:
-                raise impossible(label, ds, "longitudes beyond −180° to 360°")
-            if right > 180.0 + tol_x:  # PROJ gives longitudes in −180…180
-                where, fix = (
-                    ("lie beyond 180°", "shift them into −180…180° (gdal_translate -a_ullr)")
-                    if left >= 180.0 - tol_x
-                    else ("cross the antimeridian", "cut it at 180° (gdalwarp -te)")
-                )
-                raise DemError(
-                    f"{label}: its longitudes {left:.6g}° to {right:.6g}° {where}, which is not "
-                    f"supported (longitudes are read in −180…180°); {fix}"
-                )
-            lon_c, lat_0 = 0.5 * (left + right), bottom
-        elif ds.crs is not None and ds.crs.is_projected:
-            lo, hi, skew = ground_scale(ds, label)
-            if max(1.0 - lo, hi - 1.0) > GROUND_SCALE_TOLERANCE or skew > GROUND_SKEW_DEG:
-                self.reprojected = True
-                k = f"{lo:.3g} m" if hi - lo < 5e-4 else f"{lo:.3g} to {hi:.3g} m"
-                self.note = (
-                    f"{crs_name(ds.crs)} reprojected to ground metres; a unit of it is {k} here"
-                )
-                lon, lat = transform_points(
-                    label,
-                    ds.crs,
-                    "EPSG:4326",
-                    [0.5 * (left + right), left, right, left, right],
-                    [0.5 * (bottom + top), bottom, bottom, top, top],
-                )
-                lon_c, lat_0 = float(lon[0]), float(np.min(lat))
-        if self.reprojected:
-            self.crs = rasterio.crs.CRS.from_proj4(
-                f"+proj=tmerc +lat_0={lat_0:.10f} +lon_0={lon_c:.10f} +k=1 +x_0=0 +y_0=0 "
-                "+ellps=WGS84 +units=m +no_defs"
-            )
-            n = 64
-            t = np.linspace(0.0, 1.0, n)
-            edges = {
-                "west": (np.full(n, left), bottom + t * (top - bottom)),
-                "east": (np.full(n, right), bottom + t * (top - bottom)),
-                "south": (left + t * (right - left), np.full(n, bottom)),
-                "north": (left + t * (right - left), np.full(n, top)),
-            }
-            proj = {
-                k: transform_points(label, ds.crs, self.crs, v[0], v[1]) for k, v in edges.items()
-            }
-            x0 = max(proj["west"][0])
-            x1 = min(proj["east"][0])
-            y0 = max(proj["south"][1])
-            y1 = min(proj["north"][1])
-            # Native cell size in metres at the DEM's centre.
-            sx, sy = 0.5 * (left + right), 0.5 * (bottom + top)
-            cx, cy = transform_points(
-                label,
-                ds.crs,
-                self.crs,
-                [sx, sx + ds.res[0], sx],
-                [sy, sy, sy + ds.res[1]],
-            )
-            self.cell = (
-                float(np.hypot(cx[1] - cx[0], cy[1] - cy[0])),
-                float(np.hypot(cx[2] - cx[0], cy[2] - cy[0])),
-            )
-            if self.geographic:  # as it always was: the axes' own lengths
-                self.cell = (abs(cx[1] - cx[0]), abs(cy[2] - cy[0]))
-        else:
-            self.crs = ds.crs
-            unit = 1.0
-            if ds.crs is not None and not ds.crs.is_projected and not _on_earth(ds):
-                # an engineering CRS (LOCAL_CS: photogrammetry's "local coordinates"): no
-                # transformation to WGS84, so no georeference; metres, as without a CRS
-                unit = _local_unit(ds.crs)
-                self.crs, assumed_metres = None, True
-                self.note = (
-                    f"its coordinate system {_crs_title(ds.crs)} is local, with no "
-                    "transformation to WGS84: read as metres, without latitude or longitude"
-                )
-            elif ds.crs is not None:
-                with contextlib.suppress(Exception):
-                    unit = float(ds.crs.linear_units_factor[1])
-            if unit != 1.0:
-                raise DemError(
-                    f"{label}: horizontal units are not metres ({ds.crs.linear_units}); "
-                    "reproject the DEM to a metric CRS (gdalwarp -t_srs EPSG:326xx)"
-                )
-            x0, y0, x1, y1 = left, bottom, right, top
-            self.cell = (abs(ds.res[0]), abs(ds.res[1]))
-        # The extent is spanned by the outermost cell centres, half a cell inside the outer
-        # edges (a DEM's value belongs to its cell's centre); heights between are interpolated.
-        half_x, half_y = 0.5 * self.cell[0], 0.5 * self.cell[1]
-        x0, x1, y0, y1 = x0 + half_x, x1 - half_x, y0 + half_y, y1 - half_y
-        if not (x0 < x1 and y0 < y1):
-            raise impossible(label, ds, "it has no extent on the ground")
-        self.rect = (x0, y0, x1, y1)  # DEM extent in self.crs
-        self.assumed_metres = assumed_metres
-        if assumed_metres and not self.note:
-            self.note = "no coordinate system: its units taken as metres"
-            low = scene_range("terrain.extent").low
-            if min(x1 - x0, y1 - y0) < low:  # degrees, most likely (an .asc without its .prj)
-                raise DemError(
-                    f"{label}: has no coordinate system, so its units were taken as metres, "
-                    f"which makes it {x1 - x0:.6g} m × {y1 - y0:.6g} m, under {low:g} m a side; "
-                    "if its units are degrees or feet, give it its coordinate system (a .prj "
-                    "beside an .asc, or gdal_edit.py -a_srs EPSG:4326)"
-                )
-
-    @property
-    def georeferenced(self) -> bool:
-        return self.crs is not None
-
-    @property
-    def size(self) -> tuple[float, float]:
-        x0, y0, x1, y1 = self.rect
-        return x1 - x0, y1 - y0
-
-    def source_window(self, ds, xmin, ymin, xmax, ymax):
-        """The pixel window of the source covering a rectangle of self.crs, with a margin."""
-        from rasterio.windows import Window
-
-        if self.reprojected:
-            # the rectangle's outline: its south and north edges, then its west and east edges
-            t = np.linspace(0.0, 1.0, 32)
-            along_x, along_y = xmin + t * (xmax - xmin), ymin + t * (ymax - ymin)
-            xs = np.concatenate([along_x, along_x, np.full(32, xmin), np.full(32, xmax)])
-            ys = np.concatenate([np.full(32, ymin), np.full(32, ymax), along_y, along_y])
-            lon, lat = transform_points(self.label, self.crs, ds.crs, xs, ys)
-            bl, bb, br, bt = min(lon), min(lat), max(lon), max(lat)
-        else:
-            bl, bb, br, bt = xmin, ymin, xmax, ymax
-        inv = ~ds.transform
-        c0, r0 = inv @ (bl, bt)
-        c1, r1 = inv @ (br, bb)
-        margin = 2
-        col0 = max(0, math.floor(min(c0, c1)) - margin)
-        row0 = max(0, math.floor(min(r0, r1)) - margin)
-        col1 = min(ds.width, math.ceil(max(c0, c1)) + margin)
-        row1 = min(ds.height, math.ceil(max(r0, r1)) + margin)
-        return Window(col0, row0, col1 - col0, row1 - row0)
-
-
-def _on_earth(ds) -> bool:
-    """Whether a DEM's CRS (neither geographic nor projected) transforms to WGS84 at its centre."""
-    from rasterio.warp import transform as warp_transform
-
-    left, bottom, right, top = bounds(ds)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            lon, lat = warp_transform(
-                ds.crs, "EPSG:4326", [0.5 * (left + right)], [0.5 * (bottom + top)]
-            )
-    except Exception:  # PROJ: "Cannot find coordinate operations"
-        return False
-    return bool(np.isfinite(lon[0]) and np.isfinite(lat[0]))
-
-
-def _local_unit(crs) -> float:
-    """Metres per unit of a local (engineering) CRS, from its WKT's first UNIT (1 if none)."""
-    found = re.search(r'UNIT\["[^"]*",\s*([0-9.eE+-]+)', crs.to_wkt())
-    return float(found.group(1)) if found else 1.0
-
-
-def _crs_title(crs) -> str:
-    """A CRS's name as its WKT gives it (``"Arbitrary (m)"``), or its short text."""
-    found = re.match(r'\s*\w+\["([^"]*)"', crs.to_wkt())
-    return f'"{found.group(1)}"' if found else crs_name(crs)
-
-
 def dem_extent_m(spec: str, base_dir: Path | None = None) -> tuple[float, float]:
     """(width, depth) of a DEM's extent in its local metric frame, metres."""
     with open_dem(spec, base_dir) as (ds, label, assumed):
-        return _Frame(ds, label, assumed).size
+        return Frame(ds, label, assumed).size
 
 
 # ------------------------------------------------------------------ loading
@@ -324,7 +127,7 @@ def load_dem(
     from rasterio.fill import fillnodata
 
     with open_dem(spec, base_dir) as (ds, label, assumed):
-        frame = _Frame(ds, label, assumed)
+        frame = Frame(ds, label, assumed)
         width, depth = frame.size
         if window_m is None:
             wx0, wy0, wx1, wy1 = 0.0, 0.0, width, depth

@@ -351,7 +351,6 @@ def read_heights(ds, win, factor: int, label: str):
 
 
 # ------------------------------------------------------------------ coordinate systems
-_WGS84_A, _WGS84_F = 6378137.0, 1 / 298.257223563
 
 
 def crs_name(crs) -> str:
@@ -401,49 +400,6 @@ def impossible(label: str, ds, what: str) -> DemError:
         f"impossible in its coordinate system {crs_name(ds.crs)} ({what}); its georeference is "
         "wrong: fix the CRS or the corner coordinates (gdal_edit.py -a_srs / -a_ullr)"
     )
-
-
-def ground_scale(ds, label: str) -> tuple[float, float, float]:
-    """How far a projected DEM's units are from ground metres, at its centre and corners.
-
-    Returns (smallest, largest) ground metres per unit along its axes, and the largest departure
-    of its axes from a right angle on the ground (degrees). Raises DemError if its coordinates
-    are impossible for its CRS (they do not map to longitude and latitude and back)."""
-    left, bottom, right, top = bounds(ds)
-    rx, ry = abs(ds.res[0]), abs(ds.res[1])
-    # the centre and the corner cells' centres, and one cell east and north of each
-    w, e, s, n = left + 0.5 * rx, right - 0.5 * rx, bottom + 0.5 * ry, top - 0.5 * ry
-    px = np.array([0.5 * (left + right), w, e, w, e])
-    py = np.array([0.5 * (bottom + top), s, s, n, n])
-    xs = np.concatenate([px, px + rx, px])
-    ys = np.concatenate([py, py, py + ry])
-    lon, lat = transform_points(label, ds.crs, "EPSG:4326", xs, ys)
-    if np.any(np.abs(lat) > 90.0):
-        raise impossible(label, ds, "latitudes beyond the poles")
-    back_x, back_y = transform_points(label, "EPSG:4326", ds.crs, lon, lat)
-    if np.max(np.hypot(back_x - xs, back_y - ys)) > 0.01 * max(rx, ry):
-        raise impossible(label, ds, "they do not map to longitude and latitude and back")
-    m = len(px)
-    phi = np.radians(lat[:m])
-    e2 = _WGS84_F * (2 - _WGS84_F)
-    root = np.sqrt(1 - e2 * np.sin(phi) ** 2)
-    meridian, normal = _WGS84_A * (1 - e2) / root**3, _WGS84_A / root  # radii of curvature
-
-    def ground(k):  # east and north ground metres of the step k (1: along x, 2: along y)
-        dlon = (lon[k * m : (k + 1) * m] - lon[:m] + 180.0) % 360.0 - 180.0
-        dlat = lat[k * m : (k + 1) * m] - lat[:m]
-        return np.radians(dlon) * normal * np.cos(phi), np.radians(dlat) * meridian
-
-    ex, nx_ = ground(1)
-    ey, ny_ = ground(2)
-    kx, ky = np.hypot(ex, nx_) / rx, np.hypot(ey, ny_) / ry
-    angle = np.degrees(np.arctan2(ex * ny_ - nx_ * ey, ex * ey + nx_ * ny_))
-    scales = np.concatenate([kx, ky])
-    if not (0.01 < scales.min() and scales.max() < 1e4):  # e.g. Web Mercator at the poles
-        raise impossible(
-            label, ds, f"a unit of it would be {scales.min():.3g} m on the ground there"
-        )
-    return float(scales.min()), float(scales.max()), float(np.max(np.abs(angle - 90.0)))
 
 
 def first_line(exc: BaseException) -> str:

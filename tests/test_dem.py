@@ -296,7 +296,7 @@ def test_a_crs_whose_units_are_not_ground_metres_is_reprojected(tmp_path, crs, c
 
 
 def test_utm_is_ground_metres_and_not_reprojected(tmp_path):
-    from psoba.dem_formats import ground_scale
+    from psoba.dem_frame import ground_scale
 
     path = projected_plane_tif(tmp_path)
     with rasterio.open(path) as ds:
