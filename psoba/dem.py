@@ -30,7 +30,7 @@ The nodes
     highest of the 3 × 3 around it, then each node the highest of those it covers
     (``Resampling.max``). Bilinear interpolation between nodes never lies below the cell under
     a point, nor below the bilinear surface of the cells; on a slope the terrain lies up to
-    about 1.5 cells' (two blocks') rise above the DEM. A peak or a wall is never lowered.
+    about two cells' (two blocks') rise above the DEM. A peak or a wall is never lowered.
 
 Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
@@ -209,7 +209,7 @@ def load_dem(
         elif resampled:
             notes.append(
                 "each node the highest cell within about a cell of it, so that the terrain is "
-                "nowhere below the DEM's cells (on a slope, up to about 1.5 cells' rise above them)"
+                "nowhere below the DEM's cells (on a slope, up to about two cells' rise above them)"
             )
         return Terrain(
             heights,

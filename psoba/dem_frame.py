@@ -80,6 +80,34 @@ def ground_scale(ds, label: str) -> tuple[float, float, float]:
     return float(scales.min()), float(scales.max()), float(np.max(np.abs(angle - 90.0)))
 
 
+def inscribed_rectangle(px, py) -> tuple[float, float, float, float] | None:
+    """The largest axis-aligned rectangle (x0, y0, x1, y1) inside the polygon of vertices
+    (px, py) (closed implicitly; one interval across at every height, as the outline of a
+    DEM's grid turned or skewed by a projection is), or None if it has none.
+
+    Its bottom and top are searched among 512 heights and the vertices' (the polygon's width
+    across is linear between those, so its narrowest across a band is at one of them)."""
+    px, py = np.asarray(px, dtype=np.float64), np.asarray(py, dtype=np.float64)
+    qx, qy = np.roll(px, -1), np.roll(py, -1)
+    levels = np.union1d(np.linspace(py.min(), py.max(), 512), py)
+    lo_y, hi_y = np.minimum(py, qy), np.maximum(py, qy)
+    span = np.where(hi_y > lo_y, qy - py, 1.0)
+    t = (levels[:, None] - py[None, :]) / span[None, :]
+    x = px[None, :] + t * (qx - px)[None, :]
+    on = (levels[:, None] >= lo_y[None, :]) & (levels[:, None] <= hi_y[None, :])
+    left = np.where(on, x, np.inf).min(axis=1)
+    right = np.where(on, x, -np.inf).max(axis=1)
+    best, rect = 0.0, None
+    for i in range(len(levels) - 1):
+        lmax = np.maximum.accumulate(left[i:])
+        rmin = np.minimum.accumulate(right[i:])
+        area = (levels[i:] - levels[i]) * (rmin - lmax)
+        j = int(np.argmax(area))
+        if area[j] > best:
+            best, rect = float(area[j]), (lmax[j], levels[i], rmin[j], levels[i + j])
+    return None if rect is None else tuple(float(v) for v in rect)
+
+
 # ------------------------------------------------------------------ frames
 class Frame:
     """The DEM's metric frame: a CRS, the transforms to it, and the DEM's rectangle in it."""
@@ -91,6 +119,7 @@ class Frame:
         self.label = label
         self.note = ""  # how the DEM's coordinates were taken, when it is not plain
         left, bottom, right, top = bounds(ds)
+        centres = None  # the extent inside the outermost cell centres, when reckoned so
         self.geographic = bool(ds.crs is not None and ds.crs.is_geographic)
         self.reprojected = self.geographic
         if self.geographic:
@@ -147,6 +176,22 @@ class Frame:
             x1 = min(proj["east"][0])
             y0 = max(proj["south"][1])
             y1 = min(proj["north"][1])
+            if not self.geographic:  # its grid may be turned on the transverse Mercator
+                hx, hy = 0.5 * abs(ds.res[0]), 0.5 * abs(ds.res[1])
+                ring = [  # the outermost cell centres' outline, anticlockwise from south-west
+                    (left + hx + t * (right - left - 2 * hx), np.full(n, bottom + hy)),
+                    (np.full(n, right - hx), bottom + hy + t * (top - bottom - 2 * hy)),
+                    (right - hx - t * (right - left - 2 * hx), np.full(n, top - hy)),
+                    (np.full(n, left + hx), top - hy - t * (top - bottom - 2 * hy)),
+                ]
+                ox, oy = transform_points(
+                    label,
+                    ds.crs,
+                    self.crs,
+                    np.concatenate([r[0] for r in ring]),
+                    np.concatenate([r[1] for r in ring]),
+                )
+                centres = inscribed_rectangle(ox, oy)
             # Native cell size in metres at the DEM's centre.
             sx, sy = 0.5 * (left + right), 0.5 * (bottom + top)
             cx, cy = transform_points(
@@ -188,6 +233,8 @@ class Frame:
         # edges (a DEM's value belongs to its cell's centre); heights between are interpolated.
         half_x, half_y = 0.5 * self.cell[0], 0.5 * self.cell[1]
         x0, x1, y0, y1 = x0 + half_x, x1 - half_x, y0 + half_y, y1 - half_y
+        if centres is not None:  # inside the cell centres' outline, turned or skewed
+            x0, y0, x1, y1 = centres
         if not (x0 < x1 and y0 < y1):
             raise impossible(label, ds, "it has no extent on the ground")
         self.rect = (x0, y0, x1, y1)  # DEM extent in self.crs
