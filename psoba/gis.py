@@ -7,7 +7,8 @@ geographic is transformed through it with rasterio (PROJ).
 GIS files (GeoJSON, GeoPackage, Shapefile, any format GDAL reads as vectors) are read with
 pyogrio, their geometry with shapely. Each polygon, and each part of a multipolygon, becomes one
 :class:`psoba.geometry.Prism` in local metres, holes kept; other geometry (points, lines) is
-left out. Coordinates are transformed from the CRS the file declares (GeoJSON: WGS84). Heights
+left out. Coordinates are transformed from the CRS the file declares (GeoJSON: WGS84), long
+edges cut so that they stay the file's (:func:`_densified`). Heights
 are metres above the ground at the polygon's centroid: a building stands from the ground up to
 ``height`` above it; a no-fly zone from ``floor`` (none or 0: from the ground) to ``ceiling``
 (none: unbounded). Polygons wholly off the terrain are left out, named in one warning line on
@@ -241,6 +242,7 @@ def read_prisms(
             f"{label}: declares no coordinate system; give it one (a .prj beside a Shapefile, "
             "or save it as GeoJSON, which is WGS84)"
         )
+    polys = _densified(polys, crs, terrain)
     rings = [[np.asarray(p.exterior.coords)[:-1]] for _, p in polys]
     for r, (_, p) in zip(rings, polys, strict=True):
         r += [np.asarray(h.coords)[:-1] for h in p.interiors]
@@ -304,6 +306,47 @@ def read_prisms(
     if off:
         _warn_off_terrain(label, polys, off, len(out))
     return tuple(out)
+
+
+def _densified(polys, crs, terrain: Terrain, tol_m: float = 0.05):
+    """The polygons with their edges cut, in the file's own CRS, wherever the edge's middle
+    would lie more than ``tol_m`` from the chord between its ends once transformed into the
+    terrain's frame (a 16.7 km edge along 59.95° N in UTM: 9.5 m), so that the prisms keep the
+    file's edges (straight in its coordinates: in longitude and latitude for GeoJSON, as PX4
+    joins a fence's vertices). Edges whose chord is within ``tol_m`` are kept as they are."""
+    import shapely
+    from rasterio.warp import transform as warp_transform
+
+    def follow(ring):  # (V, 2) without the closing vertex
+        for _ in range(16):  # each round halves the edges still too far off: 2^16 pieces at most
+            nxt = np.roll(ring, -1, axis=0)
+            mid = 0.5 * (ring + nxt)
+            pts = np.concatenate([ring, mid])
+            try:
+                x, y = warp_transform(crs, terrain.crs, list(pts[:, 0]), list(pts[:, 1]))
+            except Exception:  # refused with its message by the transform that follows
+                return ring
+            q = np.column_stack([x, y])
+            v, m = q[: len(ring)], q[len(ring) :]
+            off = np.hypot(*(m - 0.5 * (v + np.roll(v, -1, axis=0))).T)
+            cut = ~(off <= tol_m)  # NaN: cut too
+            if not cut.any():
+                return ring
+            out = np.empty((len(ring) + int(cut.sum()), 2))
+            at = np.arange(len(ring)) + np.concatenate([[0], np.cumsum(cut)[:-1]])
+            out[at] = ring
+            out[at[cut] + 1] = mid[cut]
+            ring = out
+        return ring
+
+    def closed(ring):
+        r = follow(np.asarray(ring.coords)[:-1])
+        return np.concatenate([r, r[:1]])
+
+    return [
+        (i, shapely.Polygon(closed(p.exterior), [closed(h) for h in p.interiors]))
+        for i, p in polys
+    ]
 
 
 def _warn_off_terrain(label: str, polys, off: dict, kept: int) -> None:
