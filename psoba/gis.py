@@ -90,8 +90,10 @@ def grid_north_text(terrain: Terrain) -> str:
 
 
 # ------------------------------------------------------------------ GIS files
-def _read(path: Path, wanted: list[str]):
-    """(crs, geometries, {field: values}) of a vector file's first layer."""
+def _read(path: Path, wanted: list[str], layer: str | None = None):
+    """(crs, fields, geometries, {field: values}, layers) of a vector file's layer ``layer``
+    (None: its first); ``layers`` is [(name, geometry type)] of all its layers, the one read
+    first."""
     import pyogrio
     from pyogrio.errors import DataLayerError, DataSourceError, FieldError, GeometryError
 
@@ -99,12 +101,21 @@ def _read(path: Path, wanted: list[str]):
     if not path.exists():
         raise InputError(f"GIS file not found: {label}; give the path of a {GIS_FORMATS} file")
     try:
-        info = pyogrio.read_info(path)
+        layers = [(str(n), str(g)) for n, g in pyogrio.list_layers(path)]
+        names = [n for n, _ in layers]
+        if layer is not None and layer not in names:
+            have = ", ".join(f"{n!r} ({g})" for n, g in layers) or "none"
+            raise InputError(
+                f"{label}: has no layer {layer!r} (its layers: {have}); set layer to one of them"
+            )
+        at = names.index(layer) if layer is not None else 0
+        layers = [layers[at]] + layers[:at] + layers[at + 1 :]
+        info = pyogrio.read_info(path, layer=at)
         fields = [str(f) for f in info["fields"]]
         with warnings.catch_warnings():  # GDAL's notes (an unclosed ring): refused below
             warnings.simplefilter("ignore")
             meta, _, wkb, data = pyogrio.raw.read(
-                path, columns=[f for f in wanted if f in fields], force_2d=True
+                path, layer=at, columns=[f for f in wanted if f in fields], force_2d=True
             )
     except (DataSourceError, DataLayerError, FieldError, GeometryError, OSError) as exc:
         text = str(exc).strip()
@@ -113,7 +124,7 @@ def _read(path: Path, wanted: list[str]):
             f"{label}: not a readable GIS file ({first}); give a {GIS_FORMATS} file"
         ) from None
     values = dict(zip((str(f) for f in meta["fields"]), data, strict=True))
-    return info["crs"], fields, list(wkb), values
+    return info["crs"], fields, list(wkb), values, layers
 
 
 # No place on Earth lies farther than this from the origin of any coordinate system (metres,
@@ -196,6 +207,7 @@ def read_prisms(
     ceiling: float | None = None,
     ceiling_key: str | None = None,
     name_key: str | None = None,
+    layer: str | None = None,
 ) -> tuple[Prism, ...]:
     """The prisms of a GIS file's polygons, in the local frame of ``terrain``.
 
@@ -203,7 +215,7 @@ def read_prisms(
     feature's; default ``"height"``) is its height above the ground; a no-fly zone's ``floor``
     and ``ceiling`` (or their ``…_key`` attributes) are optional, metres above the ground (an
     empty attribute: none). ``name_key`` names the features (default: the ``name`` attribute
-    when there is one).
+    when there is one). ``layer`` names the layer to read (default: the file's first).
 
     Raises:
         InputError: a one-line message naming the file and the fix.
@@ -221,10 +233,18 @@ def read_prisms(
     if kind == "building" and height is None and height_key is None:
         height_key = "height"
     keys = [k for k in (height_key, floor_key, ceiling_key, name_key, "name") if k]
-    crs, fields, wkbs, values = _read(path, keys)
+    crs, fields, wkbs, values, layers = _read(path, keys, layer)
     polys = _polygons(label, wkbs)
     if not polys:
         others = f"{len(wkbs)} feature(s) of other geometry" if wkbs else "no features at all"
+        if len(layers) > 1:
+            rest = ", ".join(f"{n!r} ({g})" for n, g in layers[1:])
+            polygonal = [n for n, g in layers[1:] if "polygon" in g.lower()]
+            fix = f'set layer = "{polygonal[0]}"' if polygonal else "set layer to one with polygons"
+            raise InputError(
+                f"{label}: its layer {layers[0][0]!r}, the one read, holds no polygons "
+                f"({others}); its other layers: {rest}; {fix}"
+            )
         raise InputError(
             f"{label}: holds no polygons ({others}); give polygon or multipolygon features"
         )
@@ -344,8 +364,7 @@ def _densified(polys, crs, terrain: Terrain, tol_m: float = 0.05):
         return np.concatenate([r, r[:1]])
 
     return [
-        (i, shapely.Polygon(closed(p.exterior), [closed(h) for h in p.interiors]))
-        for i, p in polys
+        (i, shapely.Polygon(closed(p.exterior), [closed(h) for h in p.interiors])) for i, p in polys
     ]
 
 
@@ -420,11 +439,12 @@ def read_entry(r, base_dir: Path, terrain: Terrain, kind: PrismKind) -> tuple[Pr
         if r.has(f"{k}_key"):
             opts[f"{k}_key"] = r.string(f"{k}_key")
     name_key = r.string("name_key", "") or None
+    layer = r.string("layer", "") or None
     r.done()
     p = Path(file)
     if not p.is_absolute():
         p = base_dir / p
     try:
-        return read_prisms(p, terrain, kind, name_key=name_key, **opts)
+        return read_prisms(p, terrain, kind, name_key=name_key, layer=layer, **opts)
     except InputError as exc:
         raise SceneError(f"{r.file}: {r.where}.file: {exc}") from None
