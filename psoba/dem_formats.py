@@ -8,7 +8,7 @@ all alike.
 
 The ``.npz`` format
     ``elevation`` (rows north first) and either ``cell_m`` (a projected grid, metres; optional
-    ``crs``), or the geographic bounds ``xmin, xmax`` (longitudes) and ``ymin, ymax`` (latitudes)
+    ``crs`` with ``x0``, ``y0``: where the grid's south-west corner lies in it), or the geographic bounds ``xmin, xmax`` (longitudes) and ``ymin, ymax`` (latitudes)
     as matplotlib's sample file has them (whose ``ymin``/``ymax`` labels are swapped: the bounds
     are taken as the smaller and larger value, and row 0 is the northern edge).
 """
@@ -81,6 +81,15 @@ def _npz_cell(value, label: str) -> float:
     return float(v)
 
 
+def _npz_number(value, key: str, label: str) -> float:
+    """An .npz DEM's ``x0`` or ``y0``: one finite number (a 0-d array, not a boolean)."""
+    v = np.asarray(value)
+    if not (v.ndim == 0 and v.dtype.kind in "iuf" and math.isfinite(float(v))):
+        shown = repr(v.item()) if v.ndim == 0 else f"an array of shape {v.shape}"
+        raise DemError(f"{label}: '{key}' = {shown} must be one finite number (in the CRS's units)")
+    return float(v)
+
+
 def _npz_crs(value, label: str):
     """An .npz DEM's ``crs`` (text PROJ reads: ``EPSG:32616``, WKT, a PROJ string) as a CRS."""
     rasterio = lazy_rasterio()
@@ -124,7 +133,16 @@ def _open_npz(data, label: str):
     if "cell_m" in keys:
         cell = _npz_cell(data["cell_m"], label)
         crs = _npz_crs(data["crs"], label) if "crs" in keys else None
-        transform = from_origin(0.0, ny * cell, cell, cell)
+        x0, y0 = 0.0, 0.0
+        if crs is not None:  # where the grid lies in it: never at its false origin
+            if not {"x0", "y0"} <= keys:
+                raise DemError(
+                    f"{label}: 'crs' is given without the grid's place in it; give 'x0' and "
+                    "'y0', the coordinates of its south-west corner (the outer edge of its "
+                    "south-west cell), or leave 'crs' out for a grid in metres"
+                )
+            x0, y0 = (_npz_number(data[k], k, label) for k in ("x0", "y0"))
+        transform = from_origin(x0, y0 + ny * cell, cell, cell)
         return _memfile_from_array(elev, transform, crs, nodata=None), False  # metres, as told
     if {"xmin", "xmax", "ymin", "ymax"} <= keys:
         xs = sorted(float(np.asarray(data[k])) for k in ("xmin", "xmax"))

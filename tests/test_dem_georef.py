@@ -55,3 +55,31 @@ def test_an_npz_in_metres_is_not_said_to_be_assumed(tmp_path):
     path = tmp_path / "g.npz"
     np.savez(path, elevation=falling_north_to_south(), cell_m=2.0)
     assert load_dem(str(path)).source == str(path)
+
+
+def test_an_npz_with_a_crs_needs_its_place_in_it(tmp_path):
+    """A crs without x0, y0 would put the grid at the CRS's false origin (UTM 16N's: in the
+    Pacific off the Galápagos)."""
+    path = tmp_path / "c.npz"
+    np.savez(path, elevation=falling_north_to_south(), cell_m=10.0, crs="EPSG:32616")
+    with pytest.raises(DemError, match="'crs' is given without the grid's place in it"):
+        load_dem(str(path))
+
+
+def test_an_npz_with_a_crs_and_its_corner_lies_there(tmp_path):
+    from psoba.dem import local_to_lonlat
+
+    path = tmp_path / "c.npz"
+    np.savez(
+        path,
+        elevation=falling_north_to_south(),
+        cell_m=10.0,
+        crs="EPSG:32616",
+        x0=740_000.0,
+        y0=4_049_000.0,
+    )
+    ter = load_dem(str(path))
+    # the south-west cell's centre, the terrain's origin, is 5 m inside the corner
+    assert ter.offset_m == (740_005.0, 4_049_005.0)
+    ((lon, lat),) = local_to_lonlat(ter, np.array([[0.0, 0.0]]))
+    assert -84.5 < lon < -84.0 and 36.4 < lat < 36.8
