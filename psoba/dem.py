@@ -12,7 +12,7 @@ The local frame
     when the scene gives no window). The window is given in the DEM's frame: a projected DEM
     whose units are ground metres keeps its own CRS. A geographic DEM (degrees), or a projected
     one whose units are not ground metres (Web Mercator, feet, equirectangular:
-    :func:`psoba.dem_formats.ground_scale`), is placed on a transverse Mercator centred on the
+    :func:`psoba.dem_frame.ground_scale`), is placed on a transverse Mercator centred on the
     DEM (scale 1 on its central meridian, under 0.01 % off within 100 km), and "the DEM's
     extent" is then the largest north-aligned rectangle inside its projected outline.
     Coordinates impossible for the DEM's CRS are a one-line DemError. Either way the extent is
@@ -24,8 +24,13 @@ The nodes
     One on every cell centre under the window and just beyond it (:mod:`psoba.dem_grid`),
     holding the cell's value: the terrain reproduces the DEM. A geographic DEM's terrain is on
     an equirectangular frame at the window (its cells fall on a regular grid there). A DEM read
-    as block means, or in projected units that are not ground metres, is resampled bilinearly
-    onto nodes spaced like its cells (or blocks), the first and last on the window's edges.
+    in blocks (below, "Size"), or in projected units that are not ground metres, is resampled
+    onto nodes spaced like its cells (or blocks), the first and last on the window's edges, so
+    that the terrain is nowhere below the DEM's cells: each cell (or block) first takes the
+    highest of the 3 × 3 around it, then each node the highest of those it covers
+    (``Resampling.max``). Bilinear interpolation between nodes never lies below the cell under
+    a point, nor below the bilinear surface of the cells; on a slope the terrain lies up to
+    about two cells' (two blocks') rise above the DEM. A peak or a wall is never lowered.
 
 Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
@@ -40,14 +45,15 @@ Heights
     are read as well as north first; a geographic DEM past 180° of longitude is refused.
 
 Size
-    A window of more than ``MAX_DEM_NODES`` nodes is read as the means of f × f blocks of cells
-    (the least f that fits; nodata and implausible cells left out), in strips, and the terrain's
-    ``source`` says so.
+    A window of more than ``MAX_DEM_NODES`` nodes is read as the highest cell of each f × f
+    block of cells (the least f that fits; nodata and implausible cells left out), in strips,
+    and resampled as above; the terrain's ``source`` says so. Block means would lower walls
+    and peaks (a 3 m wall 30 m high read as a 17 m hump), and the clearance checks, which
+    trust the terrain, would pass a flight through the DEM's own ground.
 """
 
 from __future__ import annotations
 
-import contextlib
 import math
 import warnings
 from pathlib import Path
@@ -59,16 +65,12 @@ from .dem_formats import (
     FORMATS,
     MAX_PLAUSIBLE_M,
     MIN_PLAUSIBLE_M,
-    bounds,
-    crs_name,
-    ground_scale,
     height_units,
-    impossible,
     lazy_rasterio,
     open_dem,
     read_heights,
-    transform_points,
 )
+from .dem_frame import GROUND_SCALE_TOLERANCE, Frame
 from .dem_grid import cell_centre_grid, geographic_frame
 from .errors import DemError
 from .terrain import Terrain
@@ -77,13 +79,8 @@ MAX_NODATA_FRACTION = 0.5
 # At most this many terrain nodes (2048 × 2048): a run holds 150 to 190 bytes a node (the heights,
 # their differences and interpolation coefficients, the summary's slope grid): 0.84 GB at its
 # peak for a 6000 × 6000 DEM read at 2001 × 2001 (3000 × 3000 read whole: 1.39 GB). A larger
-# DEM (or window) is read in blocks of f × f cells averaged per node, and its source says so.
+# DEM (or window) is read as the highest cell of f × f blocks, and its source says so.
 MAX_DEM_NODES = 2048 * 2048
-# A projected CRS is taken as ground metres when one of its units is within 0.5 % of a metre
-# along both axes, at right angles to 0.3°, at the DEM's centre and corners (UTM: 0.1 % at
-# worst; Web Mercator at 36° N: 23.6 %); otherwise the DEM is reprojected like a geographic one.
-GROUND_SCALE_TOLERANCE = 0.005
-GROUND_SKEW_DEG = 0.3
 __all__ = [
     "BUILTIN_DEMS",
     "FORMATS",
@@ -99,143 +96,10 @@ __all__ = [
 _METRIC_STAND_IN = "+proj=eqc +lat_ts=0 +lon_0=0 +x_0=0 +y_0=0 +ellps=WGS84 +units=m +no_defs"
 
 
-# ------------------------------------------------------------------ frames
-class _Frame:
-    """The DEM's metric frame: a CRS, the transforms to it, and the DEM's rectangle in it."""
-
-    def __init__(self, ds, label: str, assumed_metres: bool) -> None:
-        rasterio = lazy_rasterio()
-
-        self.src_crs = ds.crs
-        self.label = label
-        self.note = ""  # how the DEM's coordinates were taken, when it is not plain
-        left, bottom, right, top = bounds(ds)
-        self.geographic = bool(ds.crs is not None and ds.crs.is_geographic)
-        self.reprojected = self.geographic
-        if self.geographic:
-            tol_x, tol_y = abs(ds.res[0]), abs(ds.res[1])
-            if bottom < -90.0 - tol_y or top > 90.0 + tol_y:
-                raise impossible(label, ds, "latitudes beyond ±90°")
-            if left < -180.0 - tol_x or right > 360.0 + tol_x:
-                raise impossible(label, ds, "longitudes beyond −180° to 360°")
-            if right > 180.0 + tol_x:  # PROJ gives longitudes in −180…180
-                where, fix = (
-                    ("lie beyond 180°", "shift them into −180…180° (gdal_translate -a_ullr)")
-                    if left >= 180.0 - tol_x
-                    else ("cross the antimeridian", "cut it at 180° (gdalwarp -te)")
-                )
-                raise DemError(
-                    f"{label}: its longitudes {left:.6g}° to {right:.6g}° {where}, which is not "
-                    f"supported (longitudes are read in −180…180°); {fix}"
-                )
-            lon_c, lat_0 = 0.5 * (left + right), bottom
-        elif ds.crs is not None and ds.crs.is_projected:
-            lo, hi, skew = ground_scale(ds, label)
-            if max(1.0 - lo, hi - 1.0) > GROUND_SCALE_TOLERANCE or skew > GROUND_SKEW_DEG:
-                self.reprojected = True
-                k = f"{lo:.3g} m" if hi - lo < 5e-4 else f"{lo:.3g} to {hi:.3g} m"
-                self.note = (
-                    f"{crs_name(ds.crs)} reprojected to ground metres; a unit of it is {k} here"
-                )
-                lon, lat = transform_points(
-                    label,
-                    ds.crs,
-                    "EPSG:4326",
-                    [0.5 * (left + right), left, right, left, right],
-                    [0.5 * (bottom + top), bottom, bottom, top, top],
-                )
-                lon_c, lat_0 = float(lon[0]), float(np.min(lat))
-        if self.reprojected:
-            self.crs = rasterio.crs.CRS.from_proj4(
-                f"+proj=tmerc +lat_0={lat_0:.10f} +lon_0={lon_c:.10f} +k=1 +x_0=0 +y_0=0 "
-                "+ellps=WGS84 +units=m +no_defs"
-            )
-            n = 64
-            t = np.linspace(0.0, 1.0, n)
-            edges = {
-                "west": (np.full(n, left), bottom + t * (top - bottom)),
-                "east": (np.full(n, right), bottom + t * (top - bottom)),
-                "south": (left + t * (right - left), np.full(n, bottom)),
-                "north": (left + t * (right - left), np.full(n, top)),
-            }
-            proj = {
-                k: transform_points(label, ds.crs, self.crs, v[0], v[1]) for k, v in edges.items()
-            }
-            x0 = max(proj["west"][0])
-            x1 = min(proj["east"][0])
-            y0 = max(proj["south"][1])
-            y1 = min(proj["north"][1])
-            # Native cell size in metres at the DEM's centre.
-            sx, sy = 0.5 * (left + right), 0.5 * (bottom + top)
-            cx, cy = transform_points(
-                label,
-                ds.crs,
-                self.crs,
-                [sx, sx + ds.res[0], sx],
-                [sy, sy, sy + ds.res[1]],
-            )
-            self.cell = (
-                float(np.hypot(cx[1] - cx[0], cy[1] - cy[0])),
-                float(np.hypot(cx[2] - cx[0], cy[2] - cy[0])),
-            )
-            if self.geographic:  # as it always was: the axes' own lengths
-                self.cell = (abs(cx[1] - cx[0]), abs(cy[2] - cy[0]))
-        else:
-            self.crs = ds.crs
-            unit = 1.0
-            if ds.crs is not None:
-                with contextlib.suppress(Exception):
-                    unit = float(ds.crs.linear_units_factor[1])
-            if unit != 1.0:
-                raise DemError(
-                    f"{label}: horizontal units are not metres ({ds.crs.linear_units}); "
-                    "reproject the DEM to a metric CRS (gdalwarp -t_srs EPSG:326xx)"
-                )
-            x0, y0, x1, y1 = left, bottom, right, top
-            self.cell = (abs(ds.res[0]), abs(ds.res[1]))
-        # The extent is spanned by the outermost cell centres, half a cell inside the outer
-        # edges (a DEM's value belongs to its cell's centre); heights between are interpolated.
-        half_x, half_y = 0.5 * self.cell[0], 0.5 * self.cell[1]
-        x0, x1, y0, y1 = x0 + half_x, x1 - half_x, y0 + half_y, y1 - half_y
-        if not (x0 < x1 and y0 < y1):
-            raise impossible(label, ds, "it has no extent on the ground")
-        self.rect = (x0, y0, x1, y1)  # DEM extent in self.crs
-        self.assumed_metres = assumed_metres
-
-    @property
-    def size(self) -> tuple[float, float]:
-        x0, y0, x1, y1 = self.rect
-        return x1 - x0, y1 - y0
-
-    def source_window(self, ds, xmin, ymin, xmax, ymax):
-        """The pixel window of the source covering a rectangle of self.crs, with a margin."""
-        from rasterio.windows import Window
-
-        if self.reprojected:
-            # the rectangle's outline: its south and north edges, then its west and east edges
-            t = np.linspace(0.0, 1.0, 32)
-            along_x, along_y = xmin + t * (xmax - xmin), ymin + t * (ymax - ymin)
-            xs = np.concatenate([along_x, along_x, np.full(32, xmin), np.full(32, xmax)])
-            ys = np.concatenate([np.full(32, ymin), np.full(32, ymax), along_y, along_y])
-            lon, lat = transform_points(self.label, self.crs, ds.crs, xs, ys)
-            bl, bb, br, bt = min(lon), min(lat), max(lon), max(lat)
-        else:
-            bl, bb, br, bt = xmin, ymin, xmax, ymax
-        inv = ~ds.transform
-        c0, r0 = inv @ (bl, bt)
-        c1, r1 = inv @ (br, bb)
-        margin = 2
-        col0 = max(0, math.floor(min(c0, c1)) - margin)
-        row0 = max(0, math.floor(min(r0, r1)) - margin)
-        col1 = min(ds.width, math.ceil(max(c0, c1)) + margin)
-        row1 = min(ds.height, math.ceil(max(r0, r1)) + margin)
-        return Window(col0, row0, col1 - col0, row1 - row0)
-
-
 def dem_extent_m(spec: str, base_dir: Path | None = None) -> tuple[float, float]:
     """(width, depth) of a DEM's extent in its local metric frame, metres."""
     with open_dem(spec, base_dir) as (ds, label, assumed):
-        return _Frame(ds, label, assumed).size
+        return Frame(ds, label, assumed).size
 
 
 # ------------------------------------------------------------------ loading
@@ -263,7 +127,7 @@ def load_dem(
     from rasterio.fill import fillnodata
 
     with open_dem(spec, base_dir) as (ds, label, assumed):
-        frame = _Frame(ds, label, assumed)
+        frame = Frame(ds, label, assumed)
         width, depth = frame.size
         if window_m is None:
             wx0, wy0, wx1, wy1 = 0.0, 0.0, width, depth
@@ -338,8 +202,14 @@ def load_dem(
             )
         if factor > 1:
             notes.append(
-                f"decimated: {factor} × {factor} cells averaged per node, to stay within "
-                f"{MAX_DEM_NODES:,} nodes"
+                f"decimated to stay within {MAX_DEM_NODES:,} nodes: nodes {factor} cells apart, "
+                "each the highest cell within about a node of it, so that the terrain is nowhere "
+                "below the DEM's cells (on a slope, up to about two nodes' rise above them)"
+            )
+        elif resampled:
+            notes.append(
+                "each node the highest cell within about a cell of it, so that the terrain is "
+                "nowhere below the DEM's cells (on a slope, up to about two cells' rise above them)"
             )
         return Terrain(
             heights,
@@ -356,8 +226,8 @@ def load_dem(
 
 
 def _resampled(ds, frame, label, factor, rect, shape):
-    """The heights of a window of a DEM resampled bilinearly onto nodes spaced like its cells
-    (or its f × f blocks), the first and last on the window's edges: for a DEM read as block
+    """The heights of a window of a DEM resampled onto nodes spaced like its cells (or its f × f
+    blocks) so that the terrain is nowhere below its cells (the module's "The nodes"), the first and last on the window's edges: for a DEM read as block
     means, or one whose projected CRS is not in ground metres. Returns (heights south row
     first, NaN where missing; dx, dy)."""
     from rasterio.enums import Resampling
@@ -370,6 +240,9 @@ def _resampled(ds, frame, label, factor, rect, shape):
     if win.width < 1 or win.height < 1:
         raise DemError(f"{label}: the window covers no cell of the DEM; give a window inside it")
     values, src_t = read_heights(ds, win, factor, label)
+    # each cell (or block) the highest of the 3 × 3 around it, then each node the highest of
+    # those it covers: the terrain between nodes is nowhere below the DEM (the module's "Size")
+    values = _dilated(values)
     if src_t.e > 0:  # rows stored south to north: north first, as reproject reads them
         values = values[::-1]
         src_t = src_t * src_t.translation(0, values.shape[0]) * src_t.scale(1, -1)
@@ -385,15 +258,25 @@ def _resampled(ds, frame, label, factor, rect, shape):
                 values,
                 dst,
                 src_transform=src_t,
-                src_crs=ds.crs if ds.crs is not None else work_crs,
+                src_crs=ds.crs if frame.crs is not None else work_crs,
                 src_nodata=np.nan,
                 dst_transform=dst_t,
                 dst_crs=work_crs,
                 dst_nodata=np.nan,
-                resampling=Resampling.bilinear,
+                resampling=Resampling.max,
             )
     # rasterio rows run north to south; the terrain's run south to north.
     return dst[::-1].copy(), dx, dy
+
+
+def _dilated(values: np.ndarray) -> np.ndarray:
+    """Each finite cell of a grid the highest finite cell of the 3 × 3 around it (a NaN cell, a
+    nodata one, stays NaN: it is filled, and counted, later)."""
+    from scipy.ndimage import maximum_filter
+
+    missing = np.isnan(values)
+    high = maximum_filter(np.where(missing, -np.inf, values), size=3, mode="nearest")
+    return np.where(missing, np.nan, high)
 
 
 def _require_crs(terrain: Terrain) -> None:

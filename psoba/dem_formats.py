@@ -8,7 +8,7 @@ all alike.
 
 The ``.npz`` format
     ``elevation`` (rows north first) and either ``cell_m`` (a projected grid, metres; optional
-    ``crs``), or the geographic bounds ``xmin, xmax`` (longitudes) and ``ymin, ymax`` (latitudes)
+    ``crs`` with ``x0``, ``y0``: where the grid's south-west corner lies in it), or the geographic bounds ``xmin, xmax`` (longitudes) and ``ymin, ymax`` (latitudes)
     as matplotlib's sample file has them (whose ``ymin``/``ymax`` labels are swapped: the bounds
     are taken as the smaller and larger value, and row 0 is the northern edge).
 """
@@ -81,6 +81,15 @@ def _npz_cell(value, label: str) -> float:
     return float(v)
 
 
+def _npz_number(value, key: str, label: str) -> float:
+    """An .npz DEM's ``x0`` or ``y0``: one finite number (a 0-d array, not a boolean)."""
+    v = np.asarray(value)
+    if not (v.ndim == 0 and v.dtype.kind in "iuf" and math.isfinite(float(v))):
+        shown = repr(v.item()) if v.ndim == 0 else f"an array of shape {v.shape}"
+        raise DemError(f"{label}: '{key}' = {shown} must be one finite number (in the CRS's units)")
+    return float(v)
+
+
 def _npz_crs(value, label: str):
     """An .npz DEM's ``crs`` (text PROJ reads: ``EPSG:32616``, WKT, a PROJ string) as a CRS."""
     rasterio = lazy_rasterio()
@@ -124,8 +133,17 @@ def _open_npz(data, label: str):
     if "cell_m" in keys:
         cell = _npz_cell(data["cell_m"], label)
         crs = _npz_crs(data["crs"], label) if "crs" in keys else None
-        transform = from_origin(0.0, ny * cell, cell, cell)
-        return _memfile_from_array(elev, transform, crs, nodata=None), crs is None
+        x0, y0 = 0.0, 0.0
+        if crs is not None:  # where the grid lies in it: never at its false origin
+            if not {"x0", "y0"} <= keys:
+                raise DemError(
+                    f"{label}: 'crs' is given without the grid's place in it; give 'x0' and "
+                    "'y0', the coordinates of its south-west corner (the outer edge of its "
+                    "south-west cell), or leave 'crs' out for a grid in metres"
+                )
+            x0, y0 = (_npz_number(data[k], k, label) for k in ("x0", "y0"))
+        transform = from_origin(x0, y0 + ny * cell, cell, cell)
+        return _memfile_from_array(elev, transform, crs, nodata=None), False  # metres, as told
     if {"xmin", "xmax", "ymin", "ymax"} <= keys:
         xs = sorted(float(np.asarray(data[k])) for k in ("xmin", "xmax"))
         ys = sorted(float(np.asarray(data[k])) for k in ("ymin", "ymax"))
@@ -149,7 +167,9 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
     """Open a DEM as a rasterio dataset.
 
     Yields (dataset, label, assumed_metres): ``assumed_metres`` is true where the file has no
-    coordinate system and its units are taken as metres.
+    coordinate system and its units are taken as metres (an .npz's ``cell_m`` says metres). A
+    raster without a geotransform (a plain image TIFF) is a one-line DemError: GDAL would give
+    it 1-unit cells and read it upside down.
     """
     rasterio = lazy_rasterio()
     if spec.startswith("builtin:"):
@@ -196,13 +216,15 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
             f"{label}: unknown DEM format {suffix or '(no suffix)'!r}; give a {FORMATS} file"
         )
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
             ds = rasterio.open(path)
     except rasterio.errors.RasterioError as exc:
         hint = " (an SRTM tile must keep its name, like N36W085.hgt)" if suffix == ".hgt" else ""
         raise DemError(f"{label}: not a readable DEM{hint}: {first_line(exc)}") from None
     with ds:
+        if any(issubclass(w.category, rasterio.errors.NotGeoreferencedWarning) for w in said):
+            _not_georeferenced(ds, label)
         if ds.count < 1 or ds.width < 2 or ds.height < 2:
             raise DemError(f"{label}: no elevation band of at least 2 × 2 cells in this file")
         if ds.transform.b != 0 or ds.transform.d != 0:
@@ -215,6 +237,21 @@ def open_dem(spec: str, base_dir: Path | None = None) -> Iterator[tuple[object, 
                 "north-up (gdalwarp)"
             )
         yield ds, label, ds.crs is None
+
+
+def _not_georeferenced(ds, label: str):
+    """The one-line DemError for a raster without a geotransform (a plain image TIFF, or one
+    placed by ground control points only): its cells' size and which way is north are unknown."""
+    how = (
+        "it is placed by ground control points only, which are not read"
+        if ds.gcps[0]
+        else "no geotransform: neither its corner coordinates nor its cell size"
+    )
+    raise DemError(
+        f"{label}: has no georeference ({how}), so its cells' size and which row is north are "
+        "unknown; give it them (gdal_translate -a_ullr … -a_srs …, or gdalwarp for control "
+        "points), or save the grid as an .npz with 'cell_m' (rows north first)"
+    )
 
 
 # ------------------------------------------------------------------ heights
@@ -292,7 +329,7 @@ def height_units(ds, label: str) -> tuple[float, float, str]:
 def read_heights(ds, win, factor: int, label: str):
     """The window's heights in metres (float64, NaN where nodata or implausible: after the
     band's scale, offset and unit, :func:`height_units`) and their transform; with ``factor``
-    > 1 the means of its factor × factor blocks, read in strips of about 256 rows so that no
+    > 1 the highest cell of each of its factor × factor blocks, read in strips of about 256 rows so that no
     more than the result and one strip are ever in memory."""
     rasterio = lazy_rasterio()
     from rasterio.windows import Window
@@ -325,14 +362,13 @@ def read_heights(ds, win, factor: int, label: str):
         padded = np.full((rows * factor, out_w * factor), np.nan)
         padded[: strip.shape[0], :w] = strip
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore")  # a block of nodata only: its mean is NaN
-            blocks = np.nanmean(padded.reshape(rows, factor, out_w, factor), axis=(1, 3))
+            warnings.simplefilter("ignore")  # a block of nodata only: its maximum is NaN
+            blocks = np.nanmax(padded.reshape(rows, factor, out_w, factor), axis=(1, 3))
         out[r0 // factor : r0 // factor + rows] = blocks
     return out, t @ t.scale(factor)
 
 
 # ------------------------------------------------------------------ coordinate systems
-_WGS84_A, _WGS84_F = 6378137.0, 1 / 298.257223563
 
 
 def crs_name(crs) -> str:
@@ -382,49 +418,6 @@ def impossible(label: str, ds, what: str) -> DemError:
         f"impossible in its coordinate system {crs_name(ds.crs)} ({what}); its georeference is "
         "wrong: fix the CRS or the corner coordinates (gdal_edit.py -a_srs / -a_ullr)"
     )
-
-
-def ground_scale(ds, label: str) -> tuple[float, float, float]:
-    """How far a projected DEM's units are from ground metres, at its centre and corners.
-
-    Returns (smallest, largest) ground metres per unit along its axes, and the largest departure
-    of its axes from a right angle on the ground (degrees). Raises DemError if its coordinates
-    are impossible for its CRS (they do not map to longitude and latitude and back)."""
-    left, bottom, right, top = bounds(ds)
-    rx, ry = abs(ds.res[0]), abs(ds.res[1])
-    # the centre and the corner cells' centres, and one cell east and north of each
-    w, e, s, n = left + 0.5 * rx, right - 0.5 * rx, bottom + 0.5 * ry, top - 0.5 * ry
-    px = np.array([0.5 * (left + right), w, e, w, e])
-    py = np.array([0.5 * (bottom + top), s, s, n, n])
-    xs = np.concatenate([px, px + rx, px])
-    ys = np.concatenate([py, py, py + ry])
-    lon, lat = transform_points(label, ds.crs, "EPSG:4326", xs, ys)
-    if np.any(np.abs(lat) > 90.0):
-        raise impossible(label, ds, "latitudes beyond the poles")
-    back_x, back_y = transform_points(label, "EPSG:4326", ds.crs, lon, lat)
-    if np.max(np.hypot(back_x - xs, back_y - ys)) > 0.01 * max(rx, ry):
-        raise impossible(label, ds, "they do not map to longitude and latitude and back")
-    m = len(px)
-    phi = np.radians(lat[:m])
-    e2 = _WGS84_F * (2 - _WGS84_F)
-    root = np.sqrt(1 - e2 * np.sin(phi) ** 2)
-    meridian, normal = _WGS84_A * (1 - e2) / root**3, _WGS84_A / root  # radii of curvature
-
-    def ground(k):  # east and north ground metres of the step k (1: along x, 2: along y)
-        dlon = (lon[k * m : (k + 1) * m] - lon[:m] + 180.0) % 360.0 - 180.0
-        dlat = lat[k * m : (k + 1) * m] - lat[:m]
-        return np.radians(dlon) * normal * np.cos(phi), np.radians(dlat) * meridian
-
-    ex, nx_ = ground(1)
-    ey, ny_ = ground(2)
-    kx, ky = np.hypot(ex, nx_) / rx, np.hypot(ey, ny_) / ry
-    angle = np.degrees(np.arctan2(ex * ny_ - nx_ * ey, ex * ey + nx_ * ny_))
-    scales = np.concatenate([kx, ky])
-    if not (0.01 < scales.min() and scales.max() < 1e4):  # e.g. Web Mercator at the poles
-        raise impossible(
-            label, ds, f"a unit of it would be {scales.min():.3g} m on the ground there"
-        )
-    return float(scales.min()), float(scales.max()), float(np.max(np.abs(angle - 90.0)))
 
 
 def first_line(exc: BaseException) -> str:

@@ -7,7 +7,8 @@ geographic is transformed through it with rasterio (PROJ).
 GIS files (GeoJSON, GeoPackage, Shapefile, any format GDAL reads as vectors) are read with
 pyogrio, their geometry with shapely. Each polygon, and each part of a multipolygon, becomes one
 :class:`psoba.geometry.Prism` in local metres, holes kept; other geometry (points, lines) is
-left out. Coordinates are transformed from the CRS the file declares (GeoJSON: WGS84). Heights
+left out. Coordinates are transformed from the CRS the file declares (GeoJSON: WGS84), long
+edges cut so that they stay the file's (:func:`_densified`). Heights
 are metres above the ground at the polygon's centroid: a building stands from the ground up to
 ``height`` above it; a no-fly zone from ``floor`` (none or 0: from the ground) to ``ceiling``
 (none: unbounded). Polygons wholly off the terrain are left out, named in one warning line on
@@ -89,8 +90,10 @@ def grid_north_text(terrain: Terrain) -> str:
 
 
 # ------------------------------------------------------------------ GIS files
-def _read(path: Path, wanted: list[str]):
-    """(crs, geometries, {field: values}) of a vector file's first layer."""
+def _read(path: Path, wanted: list[str], layer: str | None = None):
+    """(crs, fields, geometries, {field: values}, layers) of a vector file's layer ``layer``
+    (None: its first); ``layers`` is [(name, geometry type)] of all its layers, the one read
+    first."""
     import pyogrio
     from pyogrio.errors import DataLayerError, DataSourceError, FieldError, GeometryError
 
@@ -98,12 +101,21 @@ def _read(path: Path, wanted: list[str]):
     if not path.exists():
         raise InputError(f"GIS file not found: {label}; give the path of a {GIS_FORMATS} file")
     try:
-        info = pyogrio.read_info(path)
+        layers = [(str(n), str(g)) for n, g in pyogrio.list_layers(path)]
+        names = [n for n, _ in layers]
+        if layer is not None and layer not in names:
+            have = ", ".join(f"{n!r} ({g})" for n, g in layers) or "none"
+            raise InputError(
+                f"{label}: has no layer {layer!r} (its layers: {have}); set layer to one of them"
+            )
+        at = names.index(layer) if layer is not None else 0
+        layers = [layers[at]] + layers[:at] + layers[at + 1 :]
+        info = pyogrio.read_info(path, layer=at)
         fields = [str(f) for f in info["fields"]]
         with warnings.catch_warnings():  # GDAL's notes (an unclosed ring): refused below
             warnings.simplefilter("ignore")
             meta, _, wkb, data = pyogrio.raw.read(
-                path, columns=[f for f in wanted if f in fields], force_2d=True
+                path, layer=at, columns=[f for f in wanted if f in fields], force_2d=True
             )
     except (DataSourceError, DataLayerError, FieldError, GeometryError, OSError) as exc:
         text = str(exc).strip()
@@ -112,7 +124,7 @@ def _read(path: Path, wanted: list[str]):
             f"{label}: not a readable GIS file ({first}); give a {GIS_FORMATS} file"
         ) from None
     values = dict(zip((str(f) for f in meta["fields"]), data, strict=True))
-    return info["crs"], fields, list(wkb), values
+    return info["crs"], fields, list(wkb), values, layers
 
 
 # No place on Earth lies farther than this from the origin of any coordinate system (metres,
@@ -195,6 +207,7 @@ def read_prisms(
     ceiling: float | None = None,
     ceiling_key: str | None = None,
     name_key: str | None = None,
+    layer: str | None = None,
 ) -> tuple[Prism, ...]:
     """The prisms of a GIS file's polygons, in the local frame of ``terrain``.
 
@@ -202,7 +215,7 @@ def read_prisms(
     feature's; default ``"height"``) is its height above the ground; a no-fly zone's ``floor``
     and ``ceiling`` (or their ``…_key`` attributes) are optional, metres above the ground (an
     empty attribute: none). ``name_key`` names the features (default: the ``name`` attribute
-    when there is one).
+    when there is one). ``layer`` names the layer to read (default: the file's first).
 
     Raises:
         InputError: a one-line message naming the file and the fix.
@@ -215,15 +228,23 @@ def read_prisms(
     if not georeferenced(terrain):
         raise InputError(
             f"{label}: a GIS file needs a terrain with a coordinate system, and this one has "
-            "none (synthetic terrain, or a DEM without a CRS); use a georeferenced DEM"
+            "none (synthetic terrain, or a DEM without a CRS or with a local one); use a georeferenced DEM"
         )
     if kind == "building" and height is None and height_key is None:
         height_key = "height"
     keys = [k for k in (height_key, floor_key, ceiling_key, name_key, "name") if k]
-    crs, fields, wkbs, values = _read(path, keys)
+    crs, fields, wkbs, values, layers = _read(path, keys, layer)
     polys = _polygons(label, wkbs)
     if not polys:
         others = f"{len(wkbs)} feature(s) of other geometry" if wkbs else "no features at all"
+        if len(layers) > 1:
+            rest = ", ".join(f"{n!r} ({g})" for n, g in layers[1:])
+            polygonal = [n for n, g in layers[1:] if "polygon" in g.lower()]
+            fix = f'set layer = "{polygonal[0]}"' if polygonal else "set layer to one with polygons"
+            raise InputError(
+                f"{label}: its layer {layers[0][0]!r}, the one read, holds no polygons "
+                f"({others}); its other layers: {rest}; {fix}"
+            )
         raise InputError(
             f"{label}: holds no polygons ({others}); give polygon or multipolygon features"
         )
@@ -241,6 +262,7 @@ def read_prisms(
             f"{label}: declares no coordinate system; give it one (a .prj beside a Shapefile, "
             "or save it as GeoJSON, which is WGS84)"
         )
+    polys = _densified(polys, crs, terrain)
     rings = [[np.asarray(p.exterior.coords)[:-1]] for _, p in polys]
     for r, (_, p) in zip(rings, polys, strict=True):
         r += [np.asarray(h.coords)[:-1] for h in p.interiors]
@@ -306,6 +328,46 @@ def read_prisms(
     return tuple(out)
 
 
+def _densified(polys, crs, terrain: Terrain, tol_m: float = 0.05):
+    """The polygons with their edges cut, in the file's own CRS, wherever the edge's middle
+    would lie more than ``tol_m`` from the chord between its ends once transformed into the
+    terrain's frame (a 16.7 km edge along 59.95° N in UTM: 9.5 m), so that the prisms keep the
+    file's edges (straight in its coordinates: in longitude and latitude for GeoJSON, as PX4
+    joins a fence's vertices). Edges whose chord is within ``tol_m`` are kept as they are."""
+    import shapely
+    from rasterio.warp import transform as warp_transform
+
+    def follow(ring):  # (V, 2) without the closing vertex
+        for _ in range(16):  # each round halves the edges still too far off: 2^16 pieces at most
+            nxt = np.roll(ring, -1, axis=0)
+            mid = 0.5 * (ring + nxt)
+            pts = np.concatenate([ring, mid])
+            try:
+                x, y = warp_transform(crs, terrain.crs, list(pts[:, 0]), list(pts[:, 1]))
+            except Exception:  # refused with its message by the transform that follows
+                return ring
+            q = np.column_stack([x, y])
+            v, m = q[: len(ring)], q[len(ring) :]
+            off = np.hypot(*(m - 0.5 * (v + np.roll(v, -1, axis=0))).T)
+            cut = ~(off <= tol_m)  # NaN: cut too
+            if not cut.any():
+                return ring
+            out = np.empty((len(ring) + int(cut.sum()), 2))
+            at = np.arange(len(ring)) + np.concatenate([[0], np.cumsum(cut)[:-1]])
+            out[at] = ring
+            out[at[cut] + 1] = mid[cut]
+            ring = out
+        return ring
+
+    def closed(ring):
+        r = follow(np.asarray(ring.coords)[:-1])
+        return np.concatenate([r, r[:1]])
+
+    return [
+        (i, shapely.Polygon(closed(p.exterior), [closed(h) for h in p.interiors])) for i, p in polys
+    ]
+
+
 def _warn_off_terrain(label: str, polys, off: dict, kept: int) -> None:
     """One line on standard error naming the features (or multipolygon parts) left out because
     they lie wholly off the terrain (``off``: feature index → (name, parts off)), and how many
@@ -351,7 +413,7 @@ def geographic_point(r, key: str, table: dict, n: int, terrain: Terrain | None):
         raise r.err(
             key,
             "a latitude and longitude need a terrain with a coordinate system, and this one has "
-            "none (synthetic terrain, or a DEM without a CRS)",
+            "none (synthetic terrain, or a DEM without a CRS or with a local one)",
             "give the point in metres, [x, y, …], or use a georeferenced DEM",
         )
     xy = geographic_to_local(terrain, lat, lon)
@@ -377,11 +439,12 @@ def read_entry(r, base_dir: Path, terrain: Terrain, kind: PrismKind) -> tuple[Pr
         if r.has(f"{k}_key"):
             opts[f"{k}_key"] = r.string(f"{k}_key")
     name_key = r.string("name_key", "") or None
+    layer = r.string("layer", "") or None
     r.done()
     p = Path(file)
     if not p.is_absolute():
         p = base_dir / p
     try:
-        return read_prisms(p, terrain, kind, name_key=name_key, **opts)
+        return read_prisms(p, terrain, kind, name_key=name_key, layer=layer, **opts)
     except InputError as exc:
         raise SceneError(f"{r.file}: {r.where}.file: {exc}") from None
