@@ -1,11 +1,10 @@
-"""Reading a scene from TOML (docs/design.md, "Scene files"): the schema, its checks and messages.
+"""Reading a scene from TOML (docs/design.md, "Scene files"): the schema, its checks, messages.
 
-:func:`load_scene` reads a built-in scene or a file into a :class:`psoba.scene.Scene`. Every key
-is typed and every unknown key refused; every error is one :class:`SceneError` line naming the
-file, the key and the fix. Heights given above the ground become absolute altitudes here, and
-the mission's points are checked against the terrain, the ceiling and every obstacle. A point may
-be given by latitude and longitude on a georeferenced terrain, and buildings and no-fly zones by
-a GIS file (both read by :mod:`psoba.gis`).
+:func:`load_scene` reads a built-in scene or a file into a :class:`psoba.scene.Scene`. Every key is
+typed, every unknown key refused, every error one :class:`SceneError` line naming the file, the key
+and the fix. Heights above the ground become absolute altitudes here, and the mission's points are
+checked against the terrain, the ceiling and every obstacle. A point may be given by latitude and
+longitude on a georeferenced terrain, buildings and no-fly zones by a GIS file (:mod:`psoba.gis`).
 """
 
 from __future__ import annotations
@@ -250,11 +249,8 @@ def _check_point(file: str, where: str, xyz: np.ndarray, agl: float, scene: Scen
 
 
 def load_scene(spec: str | Path) -> Scene:
-    """Load a scene: a built-in name (``paper``, ``real_dem``) or a path to a .toml file.
-
-    Raises:
-        SceneError: with a one-line message naming the file, the key and the fix.
-    """
+    """Load a scene: a built-in name (``paper``, ``real_dem``) or a path to a .toml file;
+    SceneError, one line naming the file, the key and the fix, for what it cannot be."""
     spec = str(spec)
     if spec in BUILTIN_SCENES:
         path = builtin_scene_path(spec)
