@@ -223,10 +223,11 @@ def random_paths(
     nodes = np.arange(1, n + 1, dtype=float)
     # linear interpolation between the anchors, as one matrix for every row
     interp = np.stack([np.interp(nodes, pos, e) for e in np.eye(len(pos))], axis=1)
-    ceiling = (
+    ceiling = (  # above the ground; under a service ceiling below the highest terrain, the
+        # drawn heights are capped at it below (``np.minimum(…, enc.z_hi)``) instead
         air.ceiling_agl_m
         if math.isfinite(air.ceiling_agl_m)
-        else enc.z_hi - sc.terrain.elevation_range_m[1]
+        else max(enc.z_hi - sc.terrain.elevation_range_m[1], air.min_clearance_m + 1.0)
     )
     lo_agl = min(air.min_clearance_m, ceiling)
     s_z, e_z = enc.start[2], enc.goal[2]

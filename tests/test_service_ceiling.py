@@ -196,3 +196,35 @@ def test_the_summary_names_a_gates_files_limits(write_scene, tmp_path, capsys):
         "limits     from the gates file, checked instead of the scene's and the vehicle's: "
         "max_tilt_deg = 20, max_altitude_amsl_m = 900"
     ], line
+
+
+def test_a_peak_above_the_ceiling_off_the_route_leaves_the_plan_under_it(write_scene):
+    """No ceiling above ground, and a peak beyond the service ceiling beside the route: the
+    encoding's top is the service ceiling, the drawn paths start over the ground under it."""
+    from validation.pipeline import run
+
+    text = """
+name = "peak"
+[terrain]
+extent = [600.0, 400.0]
+cell = 10.0
+base = 4950.0
+[[terrain.peaks]]
+center = [300.0, 360.0]
+height = 200.0
+spread = [40.0, 40.0]
+[mission]
+start = [30.0, 100.0, 0.0]
+goal = [570.0, 100.0, 0.0]
+[airspace]
+min_clearance = 20.0
+[vehicle]
+model = "m300class"
+[sensors]
+profile = "ideal"
+"""
+    scene = load_scene(write_scene(text))
+    assert scene.terrain.elevation_range_m[1] > 5000.0 and math.isinf(scene.airspace.ceiling_agl_m)
+    o = run(scene, "psoba", 1, PlanParams(pop=20, iterations=10))
+    assert o.plan.feasible and o.verdict == "flyable"
+    assert o.plan.curve[:, 2].max() <= 5000.0
