@@ -16,6 +16,7 @@ from .encoding import Encoding
 KINDS = {
     "terrain": "the terrain clearance",
     "ceiling": "the ceiling",
+    "service_ceiling": "the vehicle's service ceiling",
     "building": "the buildings",
     "no_fly": "the no-fly zones",
     "threat": "the threat radii",

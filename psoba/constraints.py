@@ -42,6 +42,7 @@ CONSTRAINTS = SPATIAL + MANOEUVRE
 LABELS = {
     "terrain": "terrain clearance",
     "ceiling": "height above ground under the ceiling",
+    "service_ceiling": "altitude under the service ceiling (above sea level)",
     "building": "distance to buildings",
     "no_fly": "distance to no-fly zones",
     "threat": "distance to threat radii",
@@ -127,6 +128,7 @@ class Limits:
     min_segment_m: float
     spacing_m: float
     L0: float
+    ceiling_amsl: float = math.inf  # above sea level: the vehicle's service ceiling
 
     @classmethod
     def of(cls, scene: Scene, cost_params, margin_m: float, spacing_m: float) -> Limits:
@@ -141,6 +143,7 @@ class Limits:
             cost_params.min_segment_m,
             float(spacing_m),
             float(np.linalg.norm(g - s)),
+            scene.airspace.ceiling_amsl_m,
         )
 
 
@@ -158,7 +161,7 @@ class Breach:
 
     def __str__(self) -> str:
         x, y, z = self.where_m
-        op = ">" if self.constraint in ("ceiling", "pitch", "turn") else "<"
+        op = ">" if self.constraint in ("ceiling", "service_ceiling", "pitch", "turn") else "<"
         return (
             f"{LABELS[self.constraint]} {self.worst:.2f} {self.unit} {op} {self.limit:g} "
             f"{self.unit} at ({x:.1f}, {y:.1f}, {z:.1f})"
@@ -206,6 +209,9 @@ def measure(scene: Scene, curve: np.ndarray, man: CurveManoeuvres, lim: Limits) 
     spatial = {"terrain": (lim.d_min - h, lim.d_min - h, lim.d_min, "m")}
     if math.isfinite(lim.ceiling):
         spatial["ceiling"] = (h - lim.ceiling, h, lim.ceiling, "m")
+    if math.isfinite(lim.ceiling_amsl):
+        z = pts[:, 2]
+        spatial["service_ceiling"] = (z - lim.ceiling_amsl, z, lim.ceiling_amsl, "m")
     for kind, d in obstacle_distances(scene, pts).items():
         spatial[kind] = (lim.margin_m - d, d, lim.margin_m, "m")
     terms = dict.fromkeys(CONSTRAINTS, 0.0)

@@ -8,7 +8,8 @@ constraints are vector inequalities g ≥ 0 on the flown curve, with exact Jacob
 curve's basis matrices:
 
     terrain   (h_j − d_min − b) / ℓ                  at the output curve's samples
-    ceiling   (h_max − h_j − b) / ℓ
+    ceiling   (h_max − h_j − b) / ℓ                  and (z_max − z_j − b) / ℓ under a service
+                                                     ceiling above sea level
     obstacles (d_j − margin − b) / ℓ                  d_j the signed distance to buildings,
                                                      no-fly zones, threat radii
     pitch     tan θ'·|C'_h(u)| − |C'_z(u)|            at 32 parameters per knot span
@@ -217,6 +218,12 @@ class _Problem:
                 gh = np.column_stack([-sc.terrain.gradient(pts), np.ones(len(pts))]) / ell
                 gh = gh if name == "terrain" else -gh
             out.append((name, r, g / ell, gh))
+        top = lim.ceiling_amsl  # above sea level: the altitude itself
+        r = np.arange(len(pts_all)) if rows is None else rows.get("service_ceiling")
+        if math.isfinite(top) and r is not None:
+            g = top - pts_all[r, 2] - b
+            gz = np.tile([0.0, 0.0, -1.0 / ell], (len(r), 1)) if grad else None
+            out.append(("service_ceiling", r, g / ell, gz))
         eps = 1e-4 * ell
         kinds = obstacle_distances(sc, pts_all[:1])
         for kind in kinds:

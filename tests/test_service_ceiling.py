@@ -228,3 +228,25 @@ profile = "ideal"
     o = run(scene, "psoba", 1, PlanParams(pop=20, iterations=10))
     assert o.plan.feasible and o.verdict == "flyable"
     assert o.plan.curve[:, 2].max() <= 5000.0
+
+
+def test_the_repair_and_the_plans_measure_know_the_service_ceiling(write_scene):
+    """A curve over the service ceiling breaks it in the plan's own measure (what the repair
+    and the feasibility rules compare), named, and the repair's constraints pull it back."""
+    from psoba.constraints import Limits, measure
+    from psoba.cost import CostParams
+    from psoba.manoeuvre import curve_manoeuvres, plane_spacing_m
+
+    scene = load_scene(write_scene(RIDGE.replace("min_clearance = 20.0", "min_clearance = 30.0")))
+    scene = replace(scene, airspace=replace(scene.airspace, ceiling_amsl_m=4980.0))
+    p = plan(replace(scene, airspace=replace(scene.airspace, ceiling_amsl_m=math.inf)), "psoba",
+             PlanParams(pop=10, iterations=5), rng=1)  # fmt: skip
+    assert p.curve[:, 2].max() > 4980.0  # made without the ceiling
+    spacing = plane_spacing_m(scene, p.params.n_nodes)
+    lim = Limits.of(scene, CostParams(), 1.0, spacing)
+    assert lim.ceiling_amsl == 4980.0
+    man = curve_manoeuvres(p.nodes, p.params.degree, spacing)
+    m = measure(scene, p.curve, man, lim)
+    (b,) = [b for b in m.breaches if b.constraint == "service_ceiling"]
+    assert b.limit == 4980.0 and b.worst == pytest.approx(p.curve[:, 2].max())
+    assert "altitude under the service ceiling" in str(b) and m.terms["service_ceiling"] > 0
