@@ -206,7 +206,7 @@ def measure(scene: Scene, curve: np.ndarray, man: CurveManoeuvres, lim: Limits) 
     w[:-1] += 0.5 * seg
     w[1:] += 0.5 * seg
     h = scene.terrain.clearance(pts)
-    spatial = {"terrain": (lim.d_min - h, lim.d_min - h, lim.d_min, "m")}
+    spatial = {"terrain": (lim.d_min - h, h, lim.d_min, "m")}  # the breach names the clearance
     if math.isfinite(lim.ceiling):
         spatial["ceiling"] = (h - lim.ceiling, h, lim.ceiling, "m")
     if math.isfinite(lim.ceiling_amsl):

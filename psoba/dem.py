@@ -178,6 +178,7 @@ def load_dem(
             heights, x0_m, y0_m, dx, dy = cell_centre_grid(ds, rect, origin, scale, label)
         else:
             heights, dx, dy = _resampled(ds, frame, label, factor, (X0, Y0, X1, Y1), (nx, ny))
+            ground, *_ = _resampled(ds, frame, label, factor, (X0, Y0, X1, Y1), (nx, ny), True)
         missing = ~np.isfinite(heights)
         n_missing = int(missing.sum())
         if n_missing > MAX_NODATA_FRACTION * heights.size:
@@ -211,6 +212,10 @@ def load_dem(
                 "each node the highest cell within about a cell of it, so that the terrain is "
                 "nowhere below the DEM's cells (on a slope, up to about two cells' rise above them)"
             )
+        below = None  # the DEM's own surface, for where a vehicle stands (its exports' home)
+        if resampled:
+            g = np.minimum(np.where(np.isfinite(ground), ground, heights), heights)
+            below = Terrain(g, dx, dy, x0_m, y0_m, label, crs_text, offset)
         return Terrain(
             heights,
             dx_m=dx,
@@ -222,14 +227,16 @@ def load_dem(
             offset_m=offset,
             filled_cells=n_missing,
             filled_mask=_frozen(missing) if n_missing else None,
+            ground=below,
         )
 
 
-def _resampled(ds, frame, label, factor, rect, shape):
+def _resampled(ds, frame, label, factor, rect, shape, ground=False):
     """The heights of a window of a DEM resampled onto nodes spaced like its cells (or its f × f
     blocks) so that the terrain is nowhere below its cells (the module's "The nodes"), the first and last on the window's edges: for a DEM read as block
     means, or one whose projected CRS is not in ground metres. Returns (heights south row
-    first, NaN where missing; dx, dy)."""
+    first, NaN where missing; dx, dy). With ``ground``, the DEM's own surface on the same nodes
+    instead (block means, bilinear), where a vehicle stands: ``Terrain.ground``."""
     from rasterio.enums import Resampling
     from rasterio.transform import from_origin
     from rasterio.warp import reproject
@@ -239,10 +246,10 @@ def _resampled(ds, frame, label, factor, rect, shape):
     win = frame.source_window(ds, X0, Y0, X1, Y1)
     if win.width < 1 or win.height < 1:
         raise DemError(f"{label}: the window covers no cell of the DEM; give a window inside it")
-    values, src_t = read_heights(ds, win, factor, label)
+    values, src_t = read_heights(ds, win, factor, label, np.nanmean if ground else np.nanmax)
     # each cell (or block) the highest of the 3 × 3 around it, then each node the highest of
     # those it covers: the terrain between nodes is nowhere below the DEM (the module's "Size")
-    values = _dilated(values)
+    values = values if ground else _dilated(values)
     if src_t.e > 0:  # rows stored south to north: north first, as reproject reads them
         values = values[::-1]
         src_t = src_t * src_t.translation(0, values.shape[0]) * src_t.scale(1, -1)
@@ -263,7 +270,7 @@ def _resampled(ds, frame, label, factor, rect, shape):
                 dst_transform=dst_t,
                 dst_crs=work_crs,
                 dst_nodata=np.nan,
-                resampling=Resampling.max,
+                resampling=Resampling.bilinear if ground else Resampling.max,
             )
     # rasterio rows run north to south; the terrain's run south to north.
     return dst[::-1].copy(), dx, dy

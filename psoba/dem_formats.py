@@ -142,6 +142,8 @@ def _open_npz(data, label: str):
                     "south-west cell), or leave 'crs' out for a grid in metres"
                 )
             x0, y0 = (_npz_number(data[k], k, label) for k in ("x0", "y0"))
+            if crs.is_projected:  # cell_m is metres: in the CRS's own units (US feet: / 0.3048)
+                cell = cell / float(crs.linear_units_factor[1])
         transform = from_origin(x0, y0 + ny * cell, cell, cell)
         return _memfile_from_array(elev, transform, crs, nodata=None), False  # metres, as told
     if {"xmin", "xmax", "ymin", "ymax"} <= keys:
@@ -326,11 +328,12 @@ def height_units(ds, label: str) -> tuple[float, float, str]:
 
 
 # ------------------------------------------------------------------ reading
-def read_heights(ds, win, factor: int, label: str):
+def read_heights(ds, win, factor: int, label: str, reduce=np.nanmax):
     """The window's heights in metres (float64, NaN where nodata or implausible: after the
     band's scale, offset and unit, :func:`height_units`) and their transform; with ``factor``
-    > 1 the highest cell of each of its factor × factor blocks, read in strips of about 256 rows so that no
-    more than the result and one strip are ever in memory."""
+    > 1 the highest cell of each of its factor × factor blocks (``reduce``: ``np.nanmean`` for
+    their mean), read in strips of about 256 rows so that no more than the result and one strip
+    are ever in memory."""
     rasterio = lazy_rasterio()
     from rasterio.windows import Window
 
@@ -363,7 +366,7 @@ def read_heights(ds, win, factor: int, label: str):
         padded[: strip.shape[0], :w] = strip
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a block of nodata only: its maximum is NaN
-            blocks = np.nanmax(padded.reshape(rows, factor, out_w, factor), axis=(1, 3))
+            blocks = reduce(padded.reshape(rows, factor, out_w, factor), axis=(1, 3))
         out[r0 // factor : r0 // factor + rows] = blocks
     return out, t @ t.scale(factor)
 

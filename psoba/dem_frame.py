@@ -223,10 +223,13 @@ class Frame:
                 with contextlib.suppress(Exception):
                     unit = float(ds.crs.linear_units_factor[1])
             if unit != 1.0:
+                local = self.crs is None  # a local grid: no transformation to a metric CRS
                 raise DemError(
-                    f"{label}: horizontal units are not metres ({ds.crs.linear_units}); "
-                    "reproject the DEM to a metric CRS (gdalwarp -t_srs EPSG:326xx)"
-                )
+                    f"{label}: horizontal units are not metres ({unit:g} m a unit); "
+                    + ("scale its grid to metres (its cell size and corner times "
+                       f"{unit:g})" if local else "reproject the DEM to a metric CRS "
+                       "(gdalwarp -t_srs EPSG:326xx)")
+                )  # fmt: skip
             x0, y0, x1, y1 = left, bottom, right, top
             self.cell = (abs(ds.res[0]), abs(ds.res[1]))
         # The extent is spanned by the outermost cell centres, half a cell inside the outer

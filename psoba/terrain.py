@@ -46,6 +46,9 @@ class Terrain:
     offset_m: tuple[float, float] = (0.0, 0.0)
     filled_cells: int = 0
     filled_mask: np.ndarray | None = field(default=None, repr=False)
+    # the DEM's own surface on the same nodes where ``heights_m`` is raised above it to be never
+    # below its cells (a resampled or decimated DEM: psoba.dem); None where they are the same
+    ground: Terrain | None = field(default=None, repr=False, compare=False)
     _grad: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
     _coef: np.ndarray = field(init=False, repr=False)
     _coef_planes: np.ndarray = field(init=False, repr=False)
@@ -151,6 +154,11 @@ class Terrain:
         i = np.minimum(fx.astype(np.intp), nx - 2)
         j = np.minimum(fy.astype(np.intp), ny - 2)
         return i, j, fx - i, fy - j
+
+    def ground_height(self, xy: np.ndarray) -> np.ndarray:
+        """The DEM's own surface at ``xy`` (``ground``), where :meth:`height` is raised above it;
+        :meth:`height` elsewhere."""
+        return (self.ground or self).height(xy)
 
     def height(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height (metres above sea level) under points of shape (..., ≥2): (...)."""

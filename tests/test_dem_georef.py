@@ -83,3 +83,17 @@ def test_an_npz_with_a_crs_and_its_corner_lies_there(tmp_path):
     assert ter.offset_m == (740_005.0, 4_049_005.0)
     ((lon, lat),) = local_to_lonlat(ter, np.array([[0.0, 0.0]]))
     assert -84.5 < lon < -84.0 and 36.4 < lat < 36.8
+
+
+def test_an_npz_cell_in_metres_stays_metres_in_a_crs_in_feet(tmp_path):
+    """``cell_m`` is metres: in a CRS whose unit is the US survey foot it is 98.4 of its units,
+    not 30 (a grid a third of its size)."""
+    from psoba.dem import load_dem
+
+    for crs, x0, y0 in (("EPSG:2263", 980000.0, 190000.0), ("EPSG:32618", 580000.0, 4500000.0)):
+        path = tmp_path / f"{crs[5:]}.npz"
+        np.savez(path, elevation=np.full((100, 100), 50.0), cell_m=30.0, crs=crs, x0=x0, y0=y0)
+        t = load_dem(str(path))
+        assert t.width_m == pytest.approx(2970.0, rel=1e-3) and t.dx_m == pytest.approx(
+            30.0, rel=1e-3
+        )

@@ -84,8 +84,10 @@ def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str
         if place_text(t, (0.0, 0.0))
         else None,
         f"start      ({m.start_m[0]:.1f}, {m.start_m[1]:.1f}) m, ground {m.start_m[2] - m.start_agl_m:.1f} m, {m.start_agl_m:g} m above it"
+        + _raised(t, m.start_m, m.start_m[2] - m.start_agl_m)
         + (f"; {place_text(t, m.start_m)}" if place_text(t, m.start_m) else ""),
         f"goal       ({m.goal_m[0]:.1f}, {m.goal_m[1]:.1f}) m, ground {m.goal_m[2] - m.goal_agl_m:.1f} m, {m.goal_agl_m:g} m above it"
+        + _raised(t, m.goal_m, m.goal_m[2] - m.goal_agl_m)
         + (f"; {place_text(t, m.goal_m)}" if place_text(t, m.goal_m) else ""),
         f"airspace   ceiling {ceiling}, minimum clearance {air.min_clearance_m:g} m, cruise {m.cruise_speed_mps:g} m/s",
         f"vehicle    {describe_vehicle(load)}" if load is not None else None,
@@ -103,6 +105,21 @@ def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str
         f"{line.in_threats_m:.1f} m inside threat radii",
     ]
     return "\n".join(r for r in rows if r is not None)
+
+
+def _raised(t, p, ground: float) -> str:
+    """`` (the DEM's own surface 200.0 m: …)`` where the terrain is raised above it there."""
+    if t.ground is None:
+        return ""
+    import numpy as np
+
+    own = float(t.ground_height(np.asarray([p[:2]], dtype=float))[0])
+    if ground - own < 0.05:
+        return ""
+    return (
+        f" (the DEM's own surface {own:.1f} m: the terrain lies {ground - own:.1f} m above it "
+        "here, never below its cells; mission.plan's home is the DEM's own)"
+    )
 
 
 def describe_vehicle(load) -> str:

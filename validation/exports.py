@@ -152,6 +152,10 @@ def _item(seq, command, frame, params) -> dict:
     }
 
 
+def _ground(t, p) -> float:
+    return float(t.ground_height(np.array([p[:2]], dtype=float))[0])
+
+
 def lands(scene) -> bool:
     """Whether the flight ends with a landing leg: a goal lower than the minimum clearance
     (``Mission.landing_m`` above it), as the simulator flies it; a goal in the air is held."""
@@ -173,7 +177,9 @@ def mission_end(scene) -> str:
 def mission_plan(o: Outcome) -> dict:
     """The QGroundControl plan of a flown outcome (see the module docstring)."""
     sc, m, t = o.scene, o.scene.mission, o.scene.terrain
-    home_alt = m.start_m[2] - m.start_agl_m
+    # the pad's height: the DEM's own surface where the terrain is raised above it (a resampled
+    # DEM), so that the relative altitudes put the vehicle at the absolute ones flown
+    home_alt = m.start_m[2] - m.start_agl_m if t.ground is None else _ground(t, m.start_m)
     home = _lonlat(t, m.start_m)[0]
     wps, s_wp = route(o)
     speeds = np.round(leg_speeds(o, s_wp) / SPEED_STEP_MPS) * SPEED_STEP_MPS
@@ -194,7 +200,8 @@ def mission_plan(o: Outcome) -> dict:
         add(NAV_WAYPOINT, FRAME_RELATIVE, [0, 0, 0, None, lat, lon, z - home_alt])
     ((glon, glat, gz),) = _lonlat(t, m.goal_m)
     if lands(sc):  # the flight's landing leg, down to the ground under the goal
-        add(NAV_LAND, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - m.goal_agl_m - home_alt])
+        land = gz - m.goal_agl_m if t.ground is None else _ground(t, m.goal_m)
+        add(NAV_LAND, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, land - home_alt])
     else:  # the flight ends hovering at the goal: hold there (radius 0, yaw unchanged)
         add(NAV_LOITER_UNLIM, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - home_alt])
     cruise = float(speeds.max()) if len(speeds) else m.cruise_speed_mps  # as flown (replans)

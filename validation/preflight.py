@@ -46,11 +46,11 @@ def require_cruise(scene: Scene, load: Loadout) -> None:
 def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
     """Refuse (InputError) a mission whose start or goal (or the points its path climbs to
     above them) lies above the service ceiling (``FlyLimits.max_altitude_amsl_m``: the vehicle's,
-    or a gates file's) or within the goal tolerance under it: a flight holds at its ends to
-    within that tolerance (the goal check accepts it anywhere inside), so the ceiling must leave
-    it that room."""
-    top, m, room = lim.max_altitude_amsl_m, scene.mission, lim.goal_tolerance_m
-    for what, a, b in (("start", m.start_m, m.takeoff_m), ("goal", m.goal_m, m.landing_m)):
+    or a gates file's), or a goal within the goal tolerance under it: the goal check accepts the
+    vehicle anywhere within that tolerance of the goal, so the ceiling must leave it that room."""
+    top, m = lim.max_altitude_amsl_m, scene.mission
+    for what, a, b, room in (("start", m.start_m, m.takeoff_m, 0.0),
+                             ("goal", m.goal_m, m.landing_m, lim.goal_tolerance_m)):  # fmt: skip
         z = max(a[2], b[2])
         if top is not None and z + room > top:
             where = "above" if z > top else f"less than the {room:g} m goal tolerance under"

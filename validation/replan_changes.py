@@ -181,18 +181,24 @@ def _lift(scene: Scene, d: float) -> Scene:
 
 
 def _held_gust(wind, clearance_m: float) -> float:
-    """The strongest horizontal wind of a gust lasting ``checks.SUSTAINED_S`` or more added to
-    the steady wind at ``clearance_m`` above the ground (0 without one): what the mean-wind check
-    meets at any height, since a gust blows the same at every height."""
+    """The largest ``checks.SUSTAINED_S`` mean of the horizontal wind with a gust, the steady
+    wind taken at ``clearance_m`` above the ground (0 without a gust): what the mean-wind check
+    meets at any height, since a gust blows the same at every height. A (1 − cos) gust ramps
+    over ``rise_s`` each way: its minute's mean is less than its magnitude."""
     from .checks import SUSTAINED_S
 
     e, n = (v * wind_factor(clearance_m) for v in wind.steady_mps[:2])
-    out = 0.0
+    out, dt = 0.0, 0.1
     for g in getattr(wind, "gusts", ()):
         d = np.asarray(g.direction, float)
-        if 2.0 * g.rise_s + g.hold_s >= SUSTAINED_S and (size := np.linalg.norm(d)) > 0:
-            de, dn = d[:2] / size * g.magnitude_mps
-            out = max(out, math.hypot(e + de, n + dn))
+        if (size := np.linalg.norm(d)) == 0:
+            continue
+        ramp = 0.5 * (1.0 - np.cos(np.pi * np.arange(0.0, g.rise_s, dt) / max(g.rise_s, dt)))
+        shape = np.concatenate([ramp, np.ones(round(g.hold_s / dt)), ramp[::-1]])
+        win = round(SUSTAINED_S / dt)
+        c = np.concatenate([[0.0], np.cumsum(np.pad(shape, (0, max(0, win - len(shape)))))])
+        de, dn = d[:2] / size * g.magnitude_mps * float(np.max(c[win:] - c[:-win]) / win)
+        out = max(out, math.hypot(e + de, n + dn))
     return out
 
 
