@@ -110,6 +110,12 @@ def test_changes_say_what_and_why_and_which_limit_no_path_meets():
     gusty.wind = SimpleNamespace(steady_mps=(0.0, 0.0, 0.0), gusts=(gust,))
     _, _, limit = change(setup, [_failure("mean_wind", 12.0, 10.0)], [], gusty)
     assert limit is not None and "a gust held a minute or more blows 12 m/s" in limit, limit
+    late = SimpleNamespace(steady_mps=(0.0, 0.0, 0.0), gusts=(replace(gust, start_s=1e5),))
+    gusty.wind = late  # after the flight's end: not met
+    gusty.log = SimpleNamespace(t=np.array([0.0, 400.0]))
+    _, ch, limit = change(setup, [_failure("mean_wind", 12.0, 10.0)], [], gusty)
+    assert limit is None and [c["kind"] for c in ch] == ["altitude_weight"]
+    del gusty.log
     short = replace(gust, hold_s=20.0)  # 30 s in all: the sustained minute is not all gust
     gusty.wind = SimpleNamespace(steady_mps=(0.0, 0.0, 0.0), gusts=(short,))
     _, ch, limit = change(setup, [_failure("mean_wind", 10.5, 10.0)], [], gusty)

@@ -250,3 +250,13 @@ def test_the_repair_and_the_plans_measure_know_the_service_ceiling(write_scene):
     (b,) = [b for b in m.breaches if b.constraint == "service_ceiling"]
     assert b.limit == 4980.0 and b.worst == pytest.approx(p.curve[:, 2].max())
     assert "altitude under the service ceiling" in str(b) and m.terms["service_ceiling"] > 0
+
+
+def test_a_gates_clearance_that_lifts_an_end_over_the_ceiling_is_refused(write_scene):
+    """The plan's take-off and landing points rise to a gates file's larger clearance: above
+    the service ceiling, no flight to or from them stays under it."""
+    scene = load_scene(write_scene(HIGH.replace("BASE", "4960.0")))  # the points 20 m up: 4980 m
+    m300 = FlyLimits.for_vehicle(VEHICLES["m300class"])
+    require_ceiling(scene, m300, "m300class")  # 4980 m: flown
+    with pytest.raises(InputError, match=r"start reaches 5005\.00 m"):
+        require_ceiling(scene, replace(m300, min_clearance_m=45.0), "m300class")

@@ -101,3 +101,28 @@ def test_a_failed_row_prints_its_limit_to_the_values_decimals():
     row = check_table([check("goal_reached", False, 7.29262, 7.29301, "m", "max")])
     assert "7.2926 ≤ 7.2930" in row, row  # not "7.2926 ≤ 7.293", which reads as below it
     assert "20.000 ≤ 30 " in check_table([check("flown_tilt", True, 20.0, 30.0, "deg", "max")])
+
+
+def test_the_tilt_held_covers_the_attitudes_lag_after_the_limit_is_released(write_scene):
+    """The attitude follows a setpoint released from the tilt limit some 40–60 ms late: samples
+    over the limit within 0.1 s after the controller held it are the limit held too."""
+    from validation.cli_text import check_table
+    from validation.flown import _held
+
+    t = np.arange(10) * 0.02
+    held = _held(t, np.array([0, 0, 1, 1, 0, 0, 0, 0, 0, 0], bool))
+    assert list(held) == [False, False] + [True] * 7 + [False]  # 0.04–0.16 s: up to 0.1 s after
+    scene, log = _corner_flight(write_scene)
+    top = float(np.degrees(log.tilt).max())
+    k = int(np.argmax(log.tilt))
+    lim = FlyLimits(max_tilt_deg=top - 0.05)
+
+    def tilt(released: int):  # the limit released for 2·released + 1 samples about the peak
+        limited = np.ones(len(log.t), bool)
+        limited[k - released : k + released + 1] = False
+        lg = replace(log, tilt_limited=limited)
+        return {c.id: c for c in flight_checks(scene, lg, lim, Wind())}["flown_tilt"]
+
+    c = tilt(1)  # 20 ms before the peak to 20 ms after it, at 50 Hz: within the lag
+    assert c.passed and "held its tilt limit" in check_table([c]), c  # and the table says why
+    assert not tilt(10).passed  # 0.2 s and more after the limit was released: broken

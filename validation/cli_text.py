@@ -308,6 +308,9 @@ def check_table(results) -> str:
         )
         when = f" t={c.when:.1f}s" if (c.when is not None and not c.passed and not cut) else ""
         after = f"  (after t={c.extra['cut_short_at_s']:.1f}s)" if cut else ""
+        beyond = c.value > c.limit if c.kind == "max" else c.value < c.limit
+        if c.passed and beyond and c.detail:  # passed by an allowance: say which
+            after = f"  ({c.detail})"
         rows.append(
             f"  {mark} {c.name:38s} {_value(c.value, c.limit, c.passed)} {op} {_limit(c)} {c.unit}{where}{when}{after}"
         )

@@ -122,6 +122,19 @@ def thrust_phrase(scene: Scene, log: FlightLog, finite: np.ndarray, onset: int) 
     )
 
 
+HELD_LAG_S = 0.1  # the attitude's lag behind a tilt setpoint released from the limit
+
+
+def _held(t: np.ndarray, limited: np.ndarray) -> np.ndarray:
+    """The samples at the controller's tilt limit or within ``HELD_LAG_S`` after one: the
+    attitude follows the setpoint released from the limit some 40–60 ms late."""
+    k = np.flatnonzero(limited)
+    if not len(k):
+        return np.zeros(len(t), bool)
+    last = k[np.clip(np.searchsorted(k, np.arange(len(t)), side="right") - 1, 0, None)]
+    return (last <= np.arange(len(t))) & (t - t[last] <= HELD_LAG_S + 1e-9)
+
+
 def flight_checks(
     scene: Scene,
     log: FlightLog,
@@ -211,7 +224,7 @@ def flight_checks(
         over = tilt > top + TOL
         kept = (
             over.any()
-            and bool(np.all(log.tilt_limited[finite][over]))
+            and bool(np.all(_held(tf, log.tilt_limited[finite])[over]))
             and tilt.max() <= top + TILT_HELD_DEG
         )
         note = (

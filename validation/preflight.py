@@ -4,6 +4,8 @@ vehicle cannot keep up, a mission whose ends lie above the vehicle's service cei
 
 from __future__ import annotations
 
+import numpy as np
+
 from flightsim.vehicles import Loadout
 from psoba.errors import InputError
 from psoba.scene import Scene
@@ -47,11 +49,16 @@ def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
     """Refuse (InputError) a mission whose start or goal (or the points its path climbs to
     above them) lies above the service ceiling (``FlyLimits.max_altitude_amsl_m``: the vehicle's,
     or a gates file's), or a goal within the goal tolerance under it: the goal check accepts the
-    vehicle anywhere within that tolerance of the goal, so the ceiling must leave it that room."""
+    vehicle anywhere within that tolerance of the goal, so the ceiling must leave it that room.
+    The two points are taken as the plan makes them, raised to a gates file's larger clearance."""
     top, m = lim.max_altitude_amsl_m, scene.mission
+    d = lim.min_clearance_m  # a gates file's larger clearance raises the two points to it
+    lift = d is not None and d > scene.airspace.min_clearance_m
     for what, a, b, room in (("start", m.start_m, m.takeoff_m, 0.0),
                              ("goal", m.goal_m, m.landing_m, lim.goal_tolerance_m)):  # fmt: skip
         z = max(a[2], b[2])
+        if lift:  # as validation.replan.planned_with raises them
+            z = max(z, float(scene.terrain.height(np.array([b[:2]], dtype=float))[0]) + d)
         if top is not None and z + room > top:
             where = "above" if z > top else f"less than the {room:g} m goal tolerance under"
             raise InputError(

@@ -180,18 +180,19 @@ def _lift(scene: Scene, d: float) -> Scene:
     return replace(scene, airspace=replace(scene.airspace, min_clearance_m=d), mission=mission)
 
 
-def _held_gust(wind, clearance_m: float) -> float:
+def _held_gust(wind, clearance_m: float, end_s: float = math.inf) -> float:
     """The largest ``checks.SUSTAINED_S`` mean of the horizontal wind with a gust, the steady
     wind taken at ``clearance_m`` above the ground (0 without a gust): what the mean-wind check
     meets at any height, since a gust blows the same at every height. A (1 − cos) gust ramps
-    over ``rise_s`` each way: its minute's mean is less than its magnitude."""
+    over ``rise_s`` each way: its minute's mean is less than its magnitude. A gust starting at
+    or after ``end_s`` (the flight's end) was not met."""
     from .checks import SUSTAINED_S
 
     e, n = (v * wind_factor(clearance_m) for v in wind.steady_mps[:2])
     out, dt = 0.0, 0.1
     for g in getattr(wind, "gusts", ()):
         d = np.asarray(g.direction, float)
-        if (size := np.linalg.norm(d)) == 0:
+        if (size := np.linalg.norm(d)) == 0 or g.start_s >= end_s:
             continue
         ramp = 0.5 * (1.0 - np.cos(np.pi * np.arange(0.0, g.rise_s, dt) / max(g.rise_s, dt)))
         shape = np.concatenate([ramp, np.ones(round(g.hold_s / dt)), ramp[::-1]])
@@ -200,6 +201,12 @@ def _held_gust(wind, clearance_m: float) -> float:
         de, dn = d[:2] / size * g.magnitude_mps * float(np.max(c[win:] - c[:-win]) / win)
         out = max(out, math.hypot(e + de, n + dn))
     return out
+
+
+def _end(o) -> float:
+    """When the outcome's flight ended (inf without a logged flight)."""
+    log = getattr(o, "log", None)
+    return float(log.t[-1]) if log is not None and len(log.t) else math.inf
 
 
 def _where(f: Failure) -> str:
@@ -342,7 +349,7 @@ def change(setup: Setup, failures: list[Failure], history: list[dict], o) -> tup
                     f"vehicle's {lim:g} m/s limit; the steady winds drawn for them blow at every "
                     "altitude, no path can meet it"
                 )
-            elif (held := _held_gust(o.wind, sc.airspace.min_clearance_m)) > lim:
+            elif (held := _held_gust(o.wind, sc.airspace.min_clearance_m, _end(o))) > lim:
                 limit = (
                     f"mean wind: a gust held a minute or more blows {held:.3g} m/s with the steady "
                     f"wind at the lowest height any path may fly (gusts are not weaker lower "
