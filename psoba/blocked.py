@@ -148,6 +148,13 @@ def blocking(enc: Encoding, after: Measure, said: str = "") -> str:
     kind = KINDS.get(worst.constraint, worst.constraint)
     share = after.terms.get(worst.constraint, 0.0)
     out = f"blocked by {kind} (the largest violation left: {share:.3g} of {after.total:.3g})"
+    top = enc.scene.airspace.ceiling_amsl_m
+    held = [b for b in after.breaches if b.constraint == "terrain" and b.where_m[2] >= top - 0.5]
+    if held:  # the terrain breached where the path is held at the top
+        out += (
+            f"; the path is held at the vehicle's service ceiling of {top:g} m above sea level "
+            "(max_altitude_amsl_m), under which the terrain there leaves less than the clearance"
+        )
     if worst.constraint in SPATIAL:
         bound = corridor_bound(enc)
         out += f"; {bound}" if bound and bound not in said else ""

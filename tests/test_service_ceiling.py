@@ -260,3 +260,15 @@ def test_a_gates_clearance_that_lifts_an_end_over_the_ceiling_is_refused(write_s
     require_ceiling(scene, m300, "m300class")  # 4980 m: flown
     with pytest.raises(InputError, match=r"start reaches 5005\.00 m"):
         require_ceiling(scene, replace(m300, min_clearance_m=45.0), "m300class")
+
+
+def test_a_plan_held_at_the_ceiling_under_a_ridge_names_the_ceiling(write_scene):
+    from validation.pipeline import run
+
+    scene = load_scene(write_scene(RIDGE.replace("min_clearance = 20.0", "min_clearance = 30.0")))
+    lim = FlyLimits.for_vehicle(
+        VEHICLES["m300class"], max_altitude_amsl_m=4975.0
+    )  # ridge + 30 = 4990
+    o = run(scene, "psoba", 1, PlanParams(pop=10, iterations=5), limits=lim)
+    assert not o.plan.feasible
+    assert "held at the vehicle's service ceiling of 4975 m above sea level" in o.plan.message
