@@ -177,8 +177,9 @@ def load_dem(
                 rect, origin, scale = (X0, Y0, X1, Y1), (X0, Y0), (1.0, 1.0)
             heights, x0_m, y0_m, dx, dy = cell_centre_grid(ds, rect, origin, scale, label)
         else:
-            heights, dx, dy = _resampled(ds, frame, label, factor, (X0, Y0, X1, Y1), (nx, ny))
-            ground, *_ = _resampled(ds, frame, label, factor, (X0, Y0, X1, Y1), (nx, ny), True)
+            heights, ground, dx, dy = _resampled(
+                ds, frame, label, factor, (X0, Y0, X1, Y1), (nx, ny)
+            )
         missing = ~np.isfinite(heights)
         n_missing = int(missing.sum())
         if n_missing > MAX_NODATA_FRACTION * heights.size:
@@ -231,12 +232,13 @@ def load_dem(
         )
 
 
-def _resampled(ds, frame, label, factor, rect, shape, ground=False):
+def _resampled(ds, frame, label, factor, rect, shape):
     """The heights of a window of a DEM resampled onto nodes spaced like its cells (or its f × f
-    blocks) so that the terrain is nowhere below its cells (the module's "The nodes"), the first and last on the window's edges: for a DEM read as block
-    means, or one whose projected CRS is not in ground metres. Returns (heights south row
-    first, NaN where missing; dx, dy). With ``ground``, the DEM's own surface on the same nodes
-    instead (block means, bilinear), where a vehicle stands: ``Terrain.ground``."""
+    blocks) so that the terrain is nowhere below its cells (the module's "The nodes"), the first
+    and last on the window's edges: for a DEM read in blocks, or one whose projected CRS is not
+    in ground metres; and, from the same read, the DEM's own surface on those nodes (block means,
+    bilinear), where a vehicle stands (``Terrain.ground``). Returns (heights, ground, both south
+    row first, NaN where missing; dx, dy)."""
     from rasterio.enums import Resampling
     from rasterio.transform import from_origin
     from rasterio.warp import reproject
@@ -246,34 +248,38 @@ def _resampled(ds, frame, label, factor, rect, shape, ground=False):
     win = frame.source_window(ds, X0, Y0, X1, Y1)
     if win.width < 1 or win.height < 1:
         raise DemError(f"{label}: the window covers no cell of the DEM; give a window inside it")
-    values, src_t = read_heights(ds, win, factor, label, np.nanmean if ground else np.nanmax)
+    (high, mean), src_t = read_heights(ds, win, factor, label, means=True)
     # each cell (or block) the highest of the 3 × 3 around it, then each node the highest of
     # those it covers: the terrain between nodes is nowhere below the DEM (the module's "Size")
-    values = values if ground else _dilated(values)
+    high = _dilated(high)
     if src_t.e > 0:  # rows stored south to north: north first, as reproject reads them
-        values = values[::-1]
-        src_t = src_t * src_t.translation(0, values.shape[0]) * src_t.scale(1, -1)
+        high, mean = high[::-1], mean[::-1]
+        src_t = src_t * src_t.translation(0, high.shape[0]) * src_t.scale(1, -1)
     # A file without a coordinate system is taken as metres: resample it in a stand-in
     # metric CRS (source and destination alike, so the transform is the identity).
     work_crs = frame.crs if frame.crs is not None else _METRIC_STAND_IN
-    dst = np.full((ny, nx), np.nan, dtype=np.float64)
     dst_t = from_origin(X0 - 0.5 * dx, Y1 + 0.5 * dy, dx, dy)
-    if not np.all(np.isnan(values)):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            reproject(
-                values,
-                dst,
-                src_transform=src_t,
-                src_crs=ds.crs if frame.crs is not None else work_crs,
-                src_nodata=np.nan,
-                dst_transform=dst_t,
-                dst_crs=work_crs,
-                dst_nodata=np.nan,
-                resampling=Resampling.bilinear if ground else Resampling.max,
-            )
-    # rasterio rows run north to south; the terrain's run south to north.
-    return dst[::-1].copy(), dx, dy
+    out = []
+    for values, how in ((high, Resampling.max), (mean, Resampling.bilinear)):
+        dst = np.full((ny, nx), np.nan, dtype=np.float64)
+        if not np.all(np.isnan(values)):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                reproject(
+                    values,
+                    dst,
+                    src_transform=src_t,
+                    src_crs=ds.crs if frame.crs is not None else work_crs,
+                    src_nodata=np.nan,
+                    dst_transform=dst_t,
+                    dst_crs=work_crs,
+                    dst_nodata=np.nan,
+                    resampling=how,
+                )
+        out.append(
+            dst[::-1].copy()
+        )  # rasterio rows run north to south; the terrain's south to north
+    return out[0], out[1], dx, dy
 
 
 def _dilated(values: np.ndarray) -> np.ndarray:

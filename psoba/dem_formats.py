@@ -328,12 +328,12 @@ def height_units(ds, label: str) -> tuple[float, float, str]:
 
 
 # ------------------------------------------------------------------ reading
-def read_heights(ds, win, factor: int, label: str, reduce=np.nanmax):
+def read_heights(ds, win, factor: int, label: str, means: bool = False):
     """The window's heights in metres (float64, NaN where nodata or implausible: after the
     band's scale, offset and unit, :func:`height_units`) and their transform; with ``factor``
-    > 1 the highest cell of each of its factor × factor blocks (``reduce``: ``np.nanmean`` for
-    their mean), read in strips of about 256 rows so that no more than the result and one strip
-    are ever in memory."""
+    > 1 the highest cell of each of its factor × factor blocks (with ``means``, the pair of the
+    highest and the mean, from the same read), read in strips of about 256 rows so that no more
+    than the result and one strip are ever in memory."""
     rasterio = lazy_rasterio()
     from rasterio.windows import Window
 
@@ -354,10 +354,12 @@ def read_heights(ds, win, factor: int, label: str, reduce=np.nanmax):
 
     t = ds.window_transform(win)
     if factor == 1:
-        return cells(win), t
+        v = cells(win)
+        return ((v, v) if means else v), t
     h, w = int(win.height), int(win.width)
     out_w = -(-w // factor)
     out = np.empty((-(-h // factor), out_w))
+    mean = np.empty_like(out) if means else None
     step = factor * max(1, 256 // factor)
     for r0 in range(0, h, step):
         strip = cells(Window(win.col_off, win.row_off + r0, w, min(step, h - r0)))
@@ -366,9 +368,11 @@ def read_heights(ds, win, factor: int, label: str, reduce=np.nanmax):
         padded[: strip.shape[0], :w] = strip
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a block of nodata only: its maximum is NaN
-            blocks = reduce(padded.reshape(rows, factor, out_w, factor), axis=(1, 3))
-        out[r0 // factor : r0 // factor + rows] = blocks
-    return out, t @ t.scale(factor)
+            blocks = padded.reshape(rows, factor, out_w, factor)
+            out[r0 // factor : r0 // factor + rows] = np.nanmax(blocks, axis=(1, 3))
+            if means:
+                mean[r0 // factor : r0 // factor + rows] = np.nanmean(blocks, axis=(1, 3))
+    return ((out, mean) if means else out), t @ t.scale(factor)
 
 
 # ------------------------------------------------------------------ coordinate systems

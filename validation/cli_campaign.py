@@ -222,10 +222,11 @@ def campaign_main(argv: list[str]) -> int:
     from .preflight import require_ceiling, require_flight
 
     load = scene_loadout(scene)  # the scene's vehicle: as every run would refuse it
+    own = FlyLimits.for_vehicle(load.spec)
     if args.fly:  # its charge, cruise and service ceiling
-        require_flight(scene, load, FlyLimits.for_vehicle(load.spec))
+        require_flight(scene, load, own)
     else:  # a plan to an end above the service ceiling is no plan for it either
-        require_ceiling(scene, FlyLimits.for_vehicle(load.spec), load.spec.name)
+        require_ceiling(scene, own, load.spec.name)
     algs = tuple(a.strip().lower() for a in args.algorithms.split(",") if a.strip())
     spec = campaign.CampaignSpec(
         args.scene,

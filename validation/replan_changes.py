@@ -186,9 +186,9 @@ def _held_gust(wind, clearance_m: float, end_s: float = math.inf) -> float:
     meets at any height, since a gust blows the same at every height. A (1 − cos) gust ramps
     over ``rise_s`` each way: its minute's mean is less than its magnitude. A gust starting at
     or after ``end_s`` (the flight's end) was not met."""
-    from .checks import SUSTAINED_S
+    from .checks import SUSTAINED_S, sustained_wind
 
-    e, n = (v * wind_factor(clearance_m) for v in wind.steady_mps[:2])
+    steady = np.array([v * wind_factor(clearance_m) for v in wind.steady_mps[:2]] + [0.0])
     out, dt = 0.0, 0.1
     for g in getattr(wind, "gusts", ()):
         d = np.asarray(g.direction, float)
@@ -196,10 +196,9 @@ def _held_gust(wind, clearance_m: float, end_s: float = math.inf) -> float:
             continue
         ramp = 0.5 * (1.0 - np.cos(np.pi * np.arange(0.0, g.rise_s, dt) / max(g.rise_s, dt)))
         shape = np.concatenate([ramp, np.ones(round(g.hold_s / dt)), ramp[::-1]])
-        win = round(SUSTAINED_S / dt)
-        c = np.concatenate([[0.0], np.cumsum(np.pad(shape, (0, max(0, win - len(shape)))))])
-        de, dn = d[:2] / size * g.magnitude_mps * float(np.max(c[win:] - c[:-win]) / win)
-        out = max(out, math.hypot(e + de, n + dn))
+        shape = np.pad(shape, (0, max(0, round(SUSTAINED_S / dt) - len(shape))))  # a minute
+        blow = steady + shape[:, None] * (d / size * g.magnitude_mps)  # as the check meets it
+        out = max(out, sustained_wind(np.arange(len(shape)) * dt, blow)[0])
     return out
 
 
