@@ -13,7 +13,8 @@ hovering vehicle in still air still meets new air, it does not sit in a frozen g
     u:    σ_u·√(2T_u) / (1 + T_u·s)                    T = L / V
     v, w: σ·√T·(1 + √3·T·s) / (1 + T·s)²
 
-driven by unit white noise (seeded): u as the exact discrete Markov process of its spectrum,
+driven by unit white noise (seeded: ``default_rng(SeedSequence([seed, NOISE_KEY]))``, a stream of
+its own, not the planner's ``default_rng(seed)`` of the same run seed): u as the exact discrete Markov process of its spectrum,
 v and w through their two lags, each discretised exactly for a noise sample held over the step. The mean wind grows with height above ground by a power law,
 W(h) = W_ref·(h / h_ref)^(1/7), from the scene's wind at ``REFERENCE_HEIGHT_M`` (10 m, the
 standard height of a surface wind report), down to ``MIN_HEIGHT_M``.
@@ -37,6 +38,7 @@ import numpy as np
 
 FT = 0.3048
 HOVER_FLOOR_MPS = 2.0
+NOISE_KEY = 0x7B0D  # the turbulence's own stream of a seed (the planner's is default_rng(seed))
 REFERENCE_HEIGHT_M = 10.0
 MIN_HEIGHT_M = 1.0
 SHEAR_EXPONENT = 1.0 / 7.0
@@ -64,7 +66,7 @@ class Dryden:
 
     def __init__(self, seed: int, dt: float) -> None:
         self.dt = dt
-        self.rng = np.random.default_rng(seed)
+        self.rng = np.random.default_rng(np.random.SeedSequence([int(seed), NOISE_KEY]))
         self.x = [0.0] * 5  # u; v's two lags; w's two lags
         self._noise = iter(())
 

@@ -3,7 +3,8 @@
     outcome = run(scene, algorithm="psoba", seed=1)
     report = outcome.report           # the dict written as report.json
 
-Seeds: the planner's ``default_rng(seed)``, the Dryden turbulence (``flightsim.turbulence``) ``seed``,
+Seeds: the planner's ``default_rng(seed)``, the Dryden turbulence (``flightsim.turbulence``) ``seed``
+(in a stream of its own),
 the sensors' noise ``sensor_seed`` (default ``seed``): the same seeds, the same plan, flight, report.
 
 Sensors: the controller flies on what a sensor profile (``flightsim.sensors``) lets its filter
