@@ -101,3 +101,12 @@ def test_the_vehicle_takes_the_turbulence_from_the_height_above_ground():
     assert np.std(w) == pytest.approx(1.5, rel=0.3)
     # over the ground: the local wind over the map's east scale 1550 m up (frames.TangentPlane)
     assert east[-1] == pytest.approx(10.0 * wind_factor(50.0) / q.plane.scale(36.5, 1550.0)[0])
+
+
+def test_the_noise_is_not_the_planners_stream_of_the_same_seed():
+    # the planner draws from default_rng(seed): the turbulence's white noise is another stream
+    d = Dryden(1, DT)
+    first = np.array([d._n() for _ in range(20)])
+    assert not np.allclose(first, np.random.default_rng(1).standard_normal(3 * 4096)[:20])
+    again = Dryden(1, DT)
+    assert np.array_equal([again._n() for _ in range(20)], first)  # still seeded
