@@ -4,7 +4,8 @@ Every error that bad input can cause is an :class:`InputError` (a ``ValueError``
 is one line that names the problem and how to fix it. Commands print that line and exit 2.
 
 Validators raise it: :func:`require_numbers` (named fields of an object, ≥ 0 or > 0),
-:func:`require_in` (one number in an interval), :func:`require_int` (a whole number ≥ a minimum).
+:func:`require_in` (one number in an interval), :func:`require_int` (a whole number ≥ a minimum);
+:func:`require_toml_integers` (a loaded TOML document's integers within TOML's 64-bit range).
 """
 
 from __future__ import annotations
@@ -39,19 +40,62 @@ def require_numbers(obj, names, *, positive: bool = False, label: str = "") -> N
         ok = (
             not isinstance(v, bool)
             and isinstance(v, int | float)
-            and math.isfinite(v)
+            and _finite(v)
             and (v > 0 if positive else v >= 0)
         )
         if not ok:
             what = f"{label} {name}" if label else f"{type(obj).__name__}.{name}"
             raise InputError(
-                f"{what} = {v!r} must be a {'positive' if positive else 'finite'} number{'' if positive else ' ≥ 0'}"
+                f"{what} = {shown(v)} must be a {'positive' if positive else 'finite'} number{'' if positive else ' ≥ 0'}"
             )
 
 
+def _finite(value) -> bool:
+    try:
+        return math.isfinite(value)
+    except OverflowError:  # an integer beyond any float
+        return False
+
+
+def shown(value, width: int = 40) -> str:
+    """``repr(value)`` for a message, cut to ``width`` characters (a 400-digit integer)."""
+    r = repr(value)
+    return r if len(r) <= width else f"{r[: width - 1]}…"
+
+
 def is_number(value) -> bool:
-    """A finite real number (Python or NumPy), not a boolean."""
-    return isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
+    """A finite real number (Python or NumPy) a float can hold, not a boolean."""
+    return isinstance(value, Real) and not isinstance(value, bool) and _finite(value)
+
+
+TOML_INT = 2**63  # TOML's integers are 64-bit signed (TOML v1.0.0, "Integer")
+
+
+def toml_integer_out_of_range(data, where: str = "") -> str | None:
+    """The key (dotted, ``[i]`` for an array's item) of the first integer of a loaded TOML
+    document outside TOML's 64-bit range, which Python's ``tomllib`` accepts; else None."""
+    if isinstance(data, dict):
+        keys = (k if k.replace("_", "a").replace("-", "a").isalnum() else f'"{k}"' for k in data)
+        items = ((f"{where}.{k}" if where else k, v) for k, v in zip(keys, data.values()))
+    elif isinstance(data, list):
+        items = ((f"{where}[{i}]", v) for i, v in enumerate(data))
+    else:
+        return None
+    for key, v in items:
+        if isinstance(v, int) and not isinstance(v, bool) and not -TOML_INT <= v < TOML_INT:
+            return key
+        if found := toml_integer_out_of_range(v, key):
+            return found
+    return None
+
+
+def require_toml_integers(data, file: str, error=None) -> None:
+    """Raise ``error`` (InputError by default) if the loaded TOML document ``data`` of ``file``
+    holds an integer TOML's 64-bit range does not."""
+    if key := toml_integer_out_of_range(data):
+        raise (error or InputError)(
+            f"{file}: {key} is an integer beyond TOML's 64-bit range; give a value in range"
+        )
 
 
 def is_whole(value) -> bool:
@@ -64,7 +108,7 @@ def require_int(value, name: str, minimum: int, hint: str = "") -> None:
     ≥ ``minimum``. ``hint`` is added in brackets, e.g. ``"the paper uses 50"``."""
     if not isinstance(value, Integral) or isinstance(value, bool) or value < minimum:
         raise InputError(
-            f"{name} = {value!r} must be a whole number ≥ {minimum}"
+            f"{name} = {shown(value)} must be a whole number ≥ {minimum}"
             + (f" ({hint})" if hint else "")
         )
 
@@ -97,4 +141,4 @@ def require_in(
         where = f"number {'<' if open_high else '≤'} {high:g}"
     else:
         where = f"number in {'(' if open_low else '['}{low:g}, {high:g}{')' if open_high else ']'}"
-    raise InputError(f"{name} = {value!r} must be a {where}" + (f" ({hint})" if hint else ""))
+    raise InputError(f"{name} = {shown(value)} must be a {where}" + (f" ({hint})" if hint else ""))

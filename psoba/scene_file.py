@@ -20,7 +20,7 @@ import numpy as np
 
 from . import geometry
 from .dem import load_dem
-from .errors import InputError, SceneError
+from .errors import InputError, SceneError, require_toml_integers
 from .gis import geographic_point, read_entry
 from .scene import (
     GROUND_M,
@@ -277,7 +277,7 @@ def load_scene(spec: str | Path) -> Scene:
         raise SceneError(f"{file}: not a text file; a scene is a UTF-8 TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
-
+    require_toml_integers(data, file, SceneError)
     r = _Reader(file, data, "")
     name = r.string("name", path.stem)
     if not name or any(ch in name for ch in "/\\\0") or name.strip() != name:

@@ -336,6 +336,33 @@ def test_a_gates_limit_out_of_its_range_is_refused_before_planning(tmp_path, lim
     assert not out.exists() or not any(out.iterdir())
 
 
+@pytest.mark.parametrize(
+    ("file", "text", "key"),
+    [
+        ("gates.toml", '[gates]\n"plan.length_m" = { max = 1%s }\n', 'gates."plan.length_m".max'),
+        ("gates.toml", "[limits]\nmax_tilt_deg = 1%s\n", "limits.max_tilt_deg"),
+        ("scene.toml", PAPER.replace("cruise_speed = ", "cruise_speed = 1%s #"), "cruise_speed"),
+    ],
+)
+def test_an_integer_beyond_tomls_range_is_one_line(tmp_path, file, text, key):
+    # tomllib reads any integer; one beyond a float once overflowed math.isfinite (a traceback)
+    path = tmp_path / file
+    path.write_text(text % ("0" * 400))
+    argv = ["--scene", str(path)] if file == "scene.toml" else ["--scene", "paper", "--gates", str(path)]
+    proc = validate([*argv, "--out", str(tmp_path / "out")], tmp_path)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert key in proc.stderr and "64-bit" in proc.stderr, proc.stderr
+
+
+def test_a_number_a_float_cannot_hold_is_no_number():
+    from psoba.errors import InputError, is_number, require_in
+
+    assert not is_number(10**400) and is_number(2**63)
+    with pytest.raises(InputError, match=r"x = 1000.*… must be a finite number"):
+        require_in(10**400, "x")
+
+
 # ------------------------------------------------------------ hostile GIS files, DEMs and scenes
 def strict_read(path, kind="building", **opts):
     """read_prisms on real_dem's terrain, with every warning an error: one InputError or nothing."""

@@ -14,20 +14,22 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
-from psoba.errors import InputError
+from psoba.errors import InputError, require_toml_integers
 
 
 def read_toml(path: str | Path, what: str) -> dict[str, Any]:
     """A TOML file as a dict, or an InputError naming the file and the fix."""
     file = str(path)
     try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise InputError(f"{what} not found: {file}; give an existing .toml file") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError(f"{file}: cannot be read ({exc}); give a UTF-8 TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{file}: not valid TOML ({exc}); fix the syntax") from None
+    require_toml_integers(data, file)
+    return data
 
 
 def read_json(
