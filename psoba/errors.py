@@ -33,8 +33,6 @@ class DemError(InputError):
 def require_numbers(obj, names, *, positive: bool = False, label: str = "") -> None:
     """Raise InputError unless every named field of ``obj`` is a finite number, > 0 if ``positive``
     else ≥ 0. Booleans are not numbers here."""
-    import math
-
     for name in names:
         v = getattr(obj, name)
         ok = (
@@ -76,7 +74,9 @@ def toml_integer_out_of_range(data, where: str = "") -> str | None:
     document outside TOML's 64-bit range, which Python's ``tomllib`` accepts; else None."""
     if isinstance(data, dict):
         keys = (k if k.replace("_", "a").replace("-", "a").isalnum() else f'"{k}"' for k in data)
-        items = ((f"{where}.{k}" if where else k, v) for k, v in zip(keys, data.values()))
+        items = (
+            (f"{where}.{k}" if where else k, v) for k, v in zip(keys, data.values(), strict=True)
+        )
     elif isinstance(data, list):
         items = ((f"{where}[{i}]", v) for i, v in enumerate(data))
     else:

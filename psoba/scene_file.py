@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from . import geometry
 from .dem import load_dem
 from .errors import InputError, SceneError, require_toml_integers
 from .gis import geographic_point, read_entry
+from .mission_points import check_mission_points
 from .scene import (
     GROUND_M,
     MAX_FLIGHT_S,
@@ -38,7 +38,6 @@ from .scene import (
     Weather,
     is_number,
 )
-from .scene_ranges import MAX_STANDING_SLOPE_DEG, ON_GROUND_M
 from .scene_wind import load_wind
 from .terrain import Peak, Terrain, synthetic_terrain
 
@@ -212,42 +211,6 @@ def _load_terrain(r: _Reader, base_dir: Path) -> Terrain:
     return terrain
 
 
-def _check_point(file: str, where: str, xyz: np.ndarray, agl: float, scene: Scene) -> None:
-    t = scene.terrain
-    if not t.contains(xyz[None, :2])[0]:
-        xmin, ymin, xmax, ymax = t.bounds
-        raise SceneError(
-            f"{file}: {where}: ({xyz[0]:.1f}, {xyz[1]:.1f}) is outside the terrain "
-            f"[{xmin:.0f}, {xmax:.0f}] × [{ymin:.0f}, {ymax:.0f}] m; move it inside"
-        )
-    if agl < 0:
-        raise SceneError(
-            f"{file}: {where}: {agl} m is below the ground; give a height above ground ≥ 0"
-        )
-    slope = math.degrees(float(t.slope(xyz[None, :2])[0]))
-    if agl < ON_GROUND_M and slope > MAX_STANDING_SLOPE_DEG:
-        raise SceneError(
-            f"{file}: {where}: the ground at ({xyz[0]:.1f}, {xyz[1]:.1f}) slopes {slope:.1f}°, "
-            f"steeper than the {MAX_STANDING_SLOPE_DEG:g}° a vehicle standing on its gear may "
-            "lean (past it, it tips over); move it to flatter ground or raise it off the ground"
-        )
-    if agl > scene.airspace.ceiling_agl_m:
-        raise SceneError(
-            f"{file}: {where}: {agl} m above ground is over the ceiling of "
-            f"{scene.airspace.ceiling_agl_m:g} m; lower it or raise airspace.ceiling_agl"
-        )
-    p = xyz[None, :]
-    for distance, what in (
-        (scene.building_distance, "inside a building"),
-        (scene.no_fly_distance, "inside a no-fly zone"),
-        (lambda q: geometry.threats_signed_distance(scene.threats, q), "inside a threat radius"),
-    ):
-        if distance(p)[0] < 0:
-            raise SceneError(
-                f"{file}: {where}: ({xyz[0]:.1f}, {xyz[1]:.1f}, {agl:g} m above ground) is {what}; move it out"
-            )
-
-
 def load_scene(spec: str | Path) -> Scene:
     """Load a scene: a built-in name (``paper``, ``real_dem``) or a path to a .toml file;
     SceneError, one line naming the file, the key and the fix, for what it cannot be."""
@@ -414,20 +377,7 @@ def load_scene(spec: str | Path) -> Scene:
         vehicle=vehicle,
         sensors=sensors,
     )
-    _check_point(file, "mission.start", s_abs, start[2], scene)
-    _check_point(file, "mission.goal", g_abs, goal[2], scene)
-    for where, p, agl in (
-        ("mission.start", scene.mission.takeoff_m, start[2]),
-        ("mission.goal", scene.mission.landing_m, goal[2]),
-    ):
-        if agl < air.min_clearance_m:
-            _check_point(
-                file,
-                f"{where} (its take-off or landing point at the minimum clearance)",
-                np.array(p),
-                air.min_clearance_m,
-                scene,
-            )
+    check_mission_points(file, scene, s_abs, start[2], g_abs, goal[2])
     if math.hypot(goal[0] - start[0], goal[1] - start[1]) < 1e-6:
         raise SceneError(
             f"{file}: mission.goal: it stands directly above or at the start; move the goal away from the start"

@@ -348,7 +348,11 @@ def test_an_integer_beyond_tomls_range_is_one_line(tmp_path, file, text, key):
     # tomllib reads any integer; one beyond a float once overflowed math.isfinite (a traceback)
     path = tmp_path / file
     path.write_text(text % ("0" * 400))
-    argv = ["--scene", str(path)] if file == "scene.toml" else ["--scene", "paper", "--gates", str(path)]
+    argv = (
+        ["--scene", str(path)]
+        if file == "scene.toml"
+        else ["--scene", "paper", "--gates", str(path)]
+    )
     proc = validate([*argv, "--out", str(tmp_path / "out")], tmp_path)
     assert proc.returncode == 2, proc.stderr[-2000:]
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
@@ -578,3 +582,25 @@ def test_an_empty_gis_file_name_is_refused_as_empty(tmp_path):
     (tmp_path / "geo.toml").write_text(text + '\n[[buildings]]\nfile = ""\n')
     with pytest.raises(SceneError, match=r"buildings\[\d\]\.file: is empty; give the path of a"):
         load_scene(tmp_path / "geo.toml")
+
+
+LEG = FLAT.format(name="leg", width=400.0, cell=5.0, goal_x=390.0, cruise=5.0) + (
+    "[airspace]\nmin_clearance = 10.0\n[[threats]]\ncenter = [15.0, 50.0, {z}]\nradius = 6.0\n"
+)
+
+
+@pytest.mark.parametrize(("z", "refused"), [(5.0, True), (18.0, False)])
+def test_a_threat_across_the_take_off_leg_is_refused_as_no_plan_can_avoid_it(tmp_path, z, refused):
+    # the pad (10, 50, 0) and its take-off point 10 m up are both 7.1 m from a threat 5 m beside
+    # and 5 m above the pad, radius 6: only the vertical leg between them passes through it
+    from psoba.errors import SceneError
+    from psoba.scene import load_scene
+
+    path = scene_file(tmp_path, LEG.format(z=z))
+    if not refused:  # the same threat above the take-off point: the planner's to avoid
+        assert load_scene(path).threats
+        return
+    with pytest.raises(
+        SceneError, match=r"take-off leg.*between 0 and 10 m.*threat radius from 1\.\d to 8\.\d m"
+    ):
+        load_scene(path)

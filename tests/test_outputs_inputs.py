@@ -107,3 +107,12 @@ def test_a_start_over_a_slope_too_low_to_clear_it_is_refused(write_scene, tmp_pa
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "its gear or rotors would touch it" in err[0], err
     assert not (tmp_path / "o" / "report.json").exists()
+    # a flown campaign refuses it before its runs, as validate does (it once failed every run)
+    camp = ["campaign", "--scene", str(scene), "--runs", "1", "--algorithms", "ba", "--fly"]
+    assert (
+        main([*camp, "--pop", "6", "--iterations", "2", "--quiet", "--out", str(tmp_path / "c")])
+        == 2
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "its gear or rotors would touch it" in err[0], err
+    assert not (tmp_path / "c").exists()

@@ -85,8 +85,13 @@ def test_a_mission_ending_above_the_ceiling_is_refused_with_one_line(write_scene
     with pytest.raises(
         InputError,
         match=r"above the service ceiling max_altitude_amsl_m = 5000 m \(the m300class's",
-    ):
+    ) as err:
         require_ceiling(scene, FlyLimits.for_vehicle(VEHICLES["m300class"]), "m300class")
+    # the start itself is at 4990 m: what passes the ceiling is its take-off point 20 m up
+    assert "start's take-off point (the minimum clearance above it) reaches 5010.00 m" in str(
+        err.value
+    )
+    assert "the minimum clearance a lower height" in str(err.value)
     # an end within the goal tolerance under it: the flight holding there would break it
     near = load_scene(write_scene(HIGH.replace("BASE", "4978.5"), name="near.toml"))  # 4998.5 m
     with pytest.raises(InputError, match="less than the 2 m goal tolerance under the service"):
@@ -258,7 +263,7 @@ def test_a_gates_clearance_that_lifts_an_end_over_the_ceiling_is_refused(write_s
     scene = load_scene(write_scene(HIGH.replace("BASE", "4960.0")))  # the points 20 m up: 4980 m
     m300 = FlyLimits.for_vehicle(VEHICLES["m300class"])
     require_ceiling(scene, m300, "m300class")  # 4980 m: flown
-    with pytest.raises(InputError, match=r"start reaches 5005\.00 m"):
+    with pytest.raises(InputError, match=r"start.s take-off point \(the minimum clearance above it\) reaches 5005\.00 m"):
         require_ceiling(scene, replace(m300, min_clearance_m=45.0), "m300class")
 
 

@@ -1,6 +1,7 @@
 """Preflight: what no flight could meet, refused (InputError: one line, exit 2 at the command
 line) before anything is planned: a take-off charge at or below the landing reserve, a cruise the
-vehicle cannot keep up, a mission whose ends lie above the vehicle's service ceiling."""
+vehicle cannot keep up, a mission whose ends lie above the vehicle's service ceiling, a start in
+the air too low over a slope to hover."""
 
 from __future__ import annotations
 
@@ -56,17 +57,39 @@ def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
     lift = d is not None and d > scene.airspace.min_clearance_m
     for what, a, b, room in (("start", m.start_m, m.takeoff_m, 0.0),
                              ("goal", m.goal_m, m.landing_m, lim.goal_tolerance_m)):  # fmt: skip
-        z = max(a[2], b[2])
+        z, end = max(a[2], b[2]), float(a[2])
         if lift:  # as validation.replan.planned_with raises them
             z = max(z, float(scene.terrain.height(np.array([b[:2]], dtype=float))[0]) + d)
         if top is not None and z + room > top:
             where = "above" if z > top else f"less than the {room:g} m goal tolerance under"
+            # the end itself, or the point the path leaves it from (its minimum clearance above)
+            point = (
+                what
+                if z == end
+                else f"{what}'s {'take-off' if what == 'start' else 'landing'} point (the minimum clearance above it)"
+            )
+            fix = (
+                "lower that end"
+                if z == end
+                else "give that end or the minimum clearance a lower height"
+            )
             raise InputError(
-                f"the mission's {what} reaches {z:.2f} m above sea level, {where} the service "
+                f"the mission's {point} reaches {z:.2f} m above sea level, {where} the service "
                 f"ceiling max_altitude_amsl_m = {top:g} m (the {vehicle}'s, unless a gates file "
-                "sets it): no flight to or from it stays under the ceiling; lower that end, "
+                f"sets it): no flight to or from it stays under the ceiling; {fix}, "
                 "or fly a vehicle rated higher"
             )
+
+
+def require_start_clear(scene: Scene, load: Loadout) -> None:
+    """Refuse (InputError) a start in the air so low over a slope that the vehicle's gear or
+    rotors would touch the ground (``validation.pads.check_start_clear``, on the footprint
+    read from the vehicle's model files)."""
+    from flightsim.aircraft import model_footprint
+
+    from .pads import check_start_clear
+
+    check_start_clear(scene, model_footprint(load.spec.jsbsim_root, load.spec.model))
 
 
 def require_flight(scene: Scene, load: Loadout, limits: FlyLimits) -> None:
@@ -74,3 +97,4 @@ def require_flight(scene: Scene, load: Loadout, limits: FlyLimits) -> None:
     require_charge(load, limits)
     require_cruise(scene, load)
     require_ceiling(scene, limits, load.spec.name)
+    require_start_clear(scene, load)
