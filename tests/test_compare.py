@@ -234,3 +234,15 @@ def test_out_is_a_recording_and_no_other_file_is_overwritten(runs, tmp_path, cap
         assert "junit" not in err and str(target / "compare-") in err and ".rrd" in err
     else:
         assert target.read_text() == "someone's file\n"
+
+
+def test_out_onto_a_compared_runs_own_recording_is_refused(runs, tmp_path, capsys):
+    # a run folder's recording is that run's (its report names it): never the comparison's
+    a = tmp_path / "a"
+    shutil.copytree(runs["s1"], a)
+    own = a / "paper.rrd"
+    own.write_bytes(b"run A's recording")
+    code, out, err = compare([a, runs["s2"], "--out", own], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
+    assert "would overwrite a file of run A's folder" in err
+    assert own.read_bytes() == b"run A's recording"

@@ -369,6 +369,12 @@ def compare_main(argv: list[str]) -> int:
         rec = Path(args.out) if args.out else Path("runs") / f"compare-{A.label}-vs-{B.label}.rrd"
         if rec.resolve() in {A.path.resolve() / "report.json", B.path.resolve() / "report.json"}:
             raise InputError(f"--out {rec} is one of the reports compared; give another file")
+        for side, run in (("A", A), ("B", B)):  # its recording, flight.npz, exports: its own
+            if rec.exists() and rec.resolve().parent == run.path.resolve():
+                raise InputError(
+                    f"--out {rec} would overwrite a file of run {side}'s folder {run.path}; "
+                    "give a file outside the runs compared"
+                )
         check_recording_file(rec, "--out", f"compare-{A.label}-vs-{B.label}.rrd")
     ok = not any(r.failed for r in rows)
     lines = []
