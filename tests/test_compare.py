@@ -130,7 +130,7 @@ def test_report_files_alone_and_different_scenes(runs, tmp_path, write_scene, ca
     lone.mkdir()
     shutil.copy(runs["s2"] / "report.json", lone / "report.json")  # no flight.npz beside it
     code, out, _ = compare([runs["s1"] / "report.json", lone, "--out", tmp_path / "x.rrd"], capsys)
-    assert code in (0, 1) and "recording  not written: lone has no flown flight.npz" in out
+    assert code in (0, 1) and "recording  not written: lone has no flight.npz" in out
     assert not (tmp_path / "x.rrd").exists()
     other = tmp_path / "flat"
     cli.main(["--scene", str(write_scene()), "--pop", "10", "--iterations", "3", "--nodes", "8",

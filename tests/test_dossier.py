@@ -240,3 +240,19 @@ def test_checks_failed_at_one_place_share_one_short_label():
     assert lines[:4] == [f"check {k}: -1.25 m (limit ≥ 5)" for k in range(4)]
     assert lines[4] == "and 2 more (the violations log)" and len(lines) == ev.LABEL_LINES + 1
     assert "crashed" not in ev.label(groups[0][1]) and "crashed" in ev.describe(crash[0])
+
+
+def test_out_is_an_html_page_never_the_runs_own_files(run, tmp_path, capsys):
+    _, d = run
+    a = tmp_path / "a"
+    shutil.copytree(d, a)
+    before = (a / "flight.npz").read_bytes()
+    assert cli.main(["dossier", str(a), "--out", str(a / "flight.npz")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "ending in .html" in err and "Traceback" not in err
+    assert (a / "flight.npz").read_bytes() == before
+    # a flight.npz there but not one is said to be unreadable, not absent
+    (a / "flight.npz").write_text("<html>not a flight</html>")
+    assert cli.main(["dossier", str(a)]) == 0
+    assert "cannot be read as one" in (a / "dossier.html").read_text()
+    assert "cannot be read as one" in capsys.readouterr().out

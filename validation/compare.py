@@ -128,6 +128,16 @@ def load_side(text: str) -> Side:
     return Side("run", p.parent, doc, fd)
 
 
+def _no_flight(s: Side) -> str:
+    """Why a run's flight cannot be drawn: no flight.npz, one that is not its own, or no flight."""
+    f = s.path / FLIGHT_FILE
+    if s.flight is not None:
+        return f"has no flown flight in its {FLIGHT_FILE}"
+    if not f.exists():
+        return f"has no {FLIGHT_FILE}"
+    return f"has a {FLIGHT_FILE} that cannot be read as one or is another run's"
+
+
 def leaves(d, prefix: str = ""):
     """(dotted name, value) of every scalar in nested dicts; lists are values."""
     if isinstance(d, dict):
@@ -398,9 +408,10 @@ def compare_main(argv: list[str]) -> int:
               table(rows)]  # fmt: skip
     partings = []
     if rec is not None:
-        missing = [s.label for s in (A, B) if s.flight is None or not s.flight.flown]
+        missing = [s for s in (A, B) if s.flight is None or not s.flight.flown]
         if missing:
-            lines.append(f"recording  not written: {', '.join(missing)} has no flown {FLIGHT_FILE}")
+            why = "; ".join(f"{s.label} {_no_flight(s)}" for s in missing)
+            lines.append(f"recording  not written: {why}")
         else:
             from .compare_recording import write_compare_recording
 

@@ -43,8 +43,15 @@ from .dossier_style import CSS
 DOSSIER_FILE = "dossier.html"
 
 
-def render(report: dict, fd: FlightData | None, report_sha: str, fd_sha: str | None = None) -> str:
-    """The dossier's HTML for a report and its run's flight.npz (None: not there)."""
+def render(
+    report: dict,
+    fd: FlightData | None,
+    report_sha: str,
+    fd_sha: str | None = None,
+    unused: str = "",
+) -> str:
+    """The dossier's HTML for a report and its run's flight.npz (None: not there, or, with
+    ``unused`` saying why, there but not this run's flight)."""
     r = report
     sc = r.get("scene") or {}
     record = f"{sc.get('name', '?')}-{r.get('algorithm', '?')}-{r.get('seed', '?')}"
@@ -67,7 +74,7 @@ def render(report: dict, fd: FlightData | None, report_sha: str, fd_sha: str | N
             section(
                 n,
                 "Map and profile",
-                f'<p class="note">The run folder holds no {FLIGHT_FILE} (a run written before it was kept, or the report copied alone): the map, the height profile and the time series cannot be drawn. Everything else in this dossier comes from report.json.</p>',
+                f'<p class="note">{escape(unused) if unused else f"The run folder holds no {FLIGHT_FILE} (a run written before it was kept, or the report copied alone)"}: the map, the height profile and the time series cannot be drawn. Everything else in this dossier comes from report.json.</p>',
             )
         )
     else:
@@ -116,13 +123,25 @@ def _write(path: Path, html: str) -> Path:
     return path
 
 
+def flight_for(report: dict, flight_file: Path | None) -> tuple[FlightData | None, str]:
+    """The run's flight from ``flight_file`` (None: none beside the report), and, when a file
+    is there but is not this run's flight, why (for the dossier's note)."""
+    fd = read_flight_data(flight_file) if flight_file is not None else None
+    if flight_file is not None and fd is None:
+        return None, (
+            f"The run folder's {FLIGHT_FILE} cannot be read as one "
+            "(damaged, overwritten, or of a newer version)"
+        )
+    if fd is not None and str(fd.get("run")) != run_id(report):  # another run's: not this one's
+        return None, f"The run folder's {FLIGHT_FILE} is another run's, not this report's"
+    return fd, ""
+
+
 def write_dossier(path: Path, report: dict, report_sha: str, flight_file: Path | None) -> Path:
     """Render the dossier of ``report`` (with ``flight_file`` when there is one) to ``path``."""
-    fd = read_flight_data(flight_file) if flight_file is not None else None
-    if fd is not None and str(fd.get("run")) != run_id(report):  # another run's: not this one's
-        fd = None
+    fd, unused = flight_for(report, flight_file)
     fd_sha = hashlib.sha256(flight_file.read_bytes()).hexdigest() if fd is not None else None
-    return _write(Path(path), render(report, fd, report_sha, fd_sha))
+    return _write(Path(path), render(report, fd, report_sha, fd_sha, unused))
 
 
 def run_files(stage: Path, outcome, report: dict, dossier: bool) -> list[Path]:
@@ -168,6 +187,10 @@ def dossier_main(argv: list[str]) -> int:
     out = Path(args.out) if args.out else src.parent / DOSSIER_FILE
     if out.resolve() == src.resolve():
         raise InputError(f"--out {out} is the report itself; give another file for the dossier")
+    if out.suffix.lower() not in (".html", ".htm"):  # never the run's flight.npz or recording
+        raise InputError(
+            f"--out {out}: a dossier is an HTML page; give a file name ending in .html"
+        )
     check_output_file(out, "--out")
     out.parent.mkdir(parents=True, exist_ok=True)
     npz = src.parent / FLIGHT_FILE
@@ -180,13 +203,9 @@ def dossier_main(argv: list[str]) -> int:
             f"the dossier could not be written ({exc.strerror or exc}: {out}); give another --out"
         ) from None
     if not args.quiet:
-        print(
-            f"dossier    {out}"
-            + (
-                ""
-                if npz.exists()
-                else f"  (no {FLIGHT_FILE} beside the report: no map or profiles)"
-            ),
-            file=sys.stdout,
-        )
+        fd, unused = flight_for(report, npz if npz.exists() else None)
+        note = f"  (no {FLIGHT_FILE} beside the report: no map or profiles)"
+        if unused:
+            note = f"  ({unused[0].lower()}{unused[1:]}: no map or profiles)"
+        print(f"dossier    {out}" + ("" if fd is not None else note), file=sys.stdout)
     return 0
