@@ -61,3 +61,12 @@ def test_a_repeated_wind_option_is_refused(key, a, b):
     with pytest.raises(cli.UsageError, match=f"--wind {key}= given twice"):
         parse_wind([f"{key}={a}", f"{key}={b}"])
     assert parse_wind([f"{key}={a}", "gust=5,3,1,0", "gust=9,3,1,0"])  # gusts add up
+
+
+@pytest.mark.parametrize("other", ["steady=8,0", "turbulence=3,10", "gust=5,3,1,0"])
+def test_calm_with_any_wind_is_refused(other):
+    # the wind would have been flown although the command also says calm
+    for specs in (["calm", other], [other, "calm"]):
+        with pytest.raises(cli.UsageError, match=f"--wind calm given with --wind {other}"):
+            parse_wind(specs)
+    assert parse_wind(["calm", "calm"]) == parse_wind(["calm"])

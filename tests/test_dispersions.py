@@ -484,6 +484,7 @@ def test_campaign_gates_bound_the_flyable_probability(tmp_path):
         (["--dispersions", "3", "--replay-dispersion", "-1"], "--replay-dispersion"),
         (["--replay-dispersion", "0"], "needs the run's --dispersions N"),
         (["--workers", "2"], "are for the flights of --dispersions"),
+        (["--dispersions", "3", "--replay-dispersion", "1", "--workers", "1"], "flies one flight"),
         (["--dispersions", "2", "--workers", "0"], "--workers 0"),
     ],
 )

@@ -207,6 +207,11 @@ def parse_wind(specs: list[str]):
         return vals
 
     given: set[str] = set()
+    if "calm" in specs and (others := [x for x in specs if x != "calm"]):  # calm contradicts them
+        raise UsageError(
+            f"--wind calm given with --wind {others[0]}: calm is no wind at all; give one or the "
+            "other (--wind steady=…, turbulence=…, gust=… already start from calm air)"
+        )
     for spec in specs:
         key, _, val = spec.partition("=")
         if key in ("steady", "turbulence") and key in given:  # two of them contradict

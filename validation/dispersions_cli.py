@@ -82,7 +82,10 @@ def check_arguments(args) -> None:
             f"flights 0 to {n - 1}; give one of them"
         )
     if (args.workers is not None or args.scheduler) and (n is None or k is not None):
-        raise UsageError("--workers and --scheduler are for the flights of --dispersions N")
+        raise UsageError(
+            "--workers and --scheduler are for the flights of --dispersions N"
+            + (": --replay-dispersion flies one flight, here; drop them" if k is not None else "")
+        )
     if args.workers is not None:
         worker_count(args.workers)  # below 1: refused
 
