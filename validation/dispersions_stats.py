@@ -4,13 +4,13 @@ flyable probability with its interval, failures, percentiles, margins and the wo
 The flyable count k of N, k/N and its 95 % Clopper–Pearson interval
 (``scipy.stats.binomtest(k, N).proportion_ci(method="exact")``), the failures per check id,
 p50/p95/p99 of every numeric ``flight.*`` metric and the worst flight. ``pNN`` is the value NN %
-of the flights do at least as well as: the NN-th percentile of a metric for which lower is
-better, the (100 − NN)-th of one for which higher is better (the directions of
-``validation.gates.DIRECTIONS``), taken as an order statistic on the conservative side (the
-least value NN % of the flights keep, or the greatest they stay under: numpy's
-``inverted_cdf``), so that at least NN % of the flights truly do as well; with fewer than 100
-flights p99 is the worst of them. The NN-th of one with no direction (numpy's linear
-interpolation). So ``p99.min_terrain_clearance_m`` is a clearance at least 99 % of the flights
+of the flights do at least as well as, an order statistic on the conservative side: of the N
+flights ranked from best to worst by the metric's direction (``validation.gates.DIRECTIONS``), the
+k-th, k = ⌈NN/100·N⌉. Where lower is better that is numpy's ``inverted_cdf`` NN-th percentile;
+where higher is better its mirror, the k-th largest (the least value NN % of the flights keep);
+so at least NN % of the flights truly do as well, and with fewer than 100 flights p99 is the
+worst of them. The NN-th of one with no direction is numpy's linear
+interpolation. So ``p99.min_terrain_clearance_m`` is a clearance at least 99 % of the flights
 keep. The worst flight: a flight that ended early (a crash, a loss of
 control, an error) before one that failed a check, before a flyable one; among equals the one
 with the smallest margin (:func:`check_margins`), on a tie the next smallest, and so on, then
@@ -150,8 +150,8 @@ def robustness(d, rows: list[dict], replay: str | None = None) -> dict[str, Any]
         "failures": dict(sorted(failures.items(), key=lambda kv: (-kv[1], kv[0]))),
         **percentiles(rows),
         "percentiles": "pNN: a value at least NN % of the flights do as well as (an order "
-        "statistic: the NN-th percentile where lower is better, the (100 - NN)-th where higher "
-        "is better, on the conservative side; with fewer than 100 flights p99 is the worst)",
+        "statistic: of the N flights ranked best to worst, the k-th, k = ceil(NN/100 N); with "
+        "fewer than 100 flights p99 is the worst)",
         "worst": {
             "index": worst["index"],
             "seed": worst["seed"],
