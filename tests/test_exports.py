@@ -129,6 +129,14 @@ def test_mission_plan_lands_only_at_a_goal_on_the_ground(real_dem):
     )
     assert "NAV_LAND" in exports.mission_end(on_ground.scene)
     assert "holding at the goal, 30 m above the ground" in exports.mission_end(o.scene)
+    # a goal 5 m up under a 10 m clearance: the flight descends to it and holds there, not lands
+    held = replace(m, goal_m=(*m.goal_m[:2], ground + 5.0), goal_agl_m=5.0, landing_m=m.goal_m)
+    hover = replace(o, scene=replace(o.scene, mission=held))
+    assert not exports.lands(hover.scene)
+    last = exports.mission_plan(hover)["mission"]["items"][-1]
+    assert last["command"] == exports.NAV_LOITER_UNLIM
+    assert last["params"][6] + home == pytest.approx(ground + 5.0)
+    assert "holding at the goal, 5 m above the ground" in exports.mission_end(hover.scene)
 
 
 def test_the_exported_line_says_how_the_mission_ends(tmp_path, capsys):

@@ -34,6 +34,7 @@ import numpy as np
 
 from psoba.dem import local_to_lonlat, lonlat_to_local
 from psoba.gis import georeferenced
+from psoba.scene_ranges import ON_GROUND_M
 
 from .exports_geometry import (
     crosses_antimeridian,
@@ -157,10 +158,11 @@ def _ground(t, p) -> float:
 
 
 def lands(scene) -> bool:
-    """Whether the flight ends with a landing leg: a goal lower than the minimum clearance
-    (``Mission.landing_m`` above it), as the simulator flies it; a goal in the air is held."""
+    """Whether the flight ends with a landing: a goal on the ground (less than
+    ``ON_GROUND_M`` above it) under its landing point, as the simulator flies it. A goal in the
+    air is held, also one under the minimum clearance, which the flight descends to and holds."""
     m = scene.mission
-    return tuple(m.landing_m) != tuple(m.goal_m)
+    return tuple(m.landing_m) != tuple(m.goal_m) and m.goal_agl_m < ON_GROUND_M
 
 
 def mission_end(scene) -> str:
@@ -202,7 +204,7 @@ def mission_plan(o: Outcome) -> dict:
     if lands(sc):  # the flight's landing leg, down to the ground under the goal
         land = gz - m.goal_agl_m if t.ground is None else _ground(t, m.goal_m)
         add(NAV_LAND, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, land - home_alt])
-    else:  # the flight ends hovering at the goal: hold there (radius 0, yaw unchanged)
+    else:  # the flight ends hovering at the goal (down to it from the route's last waypoint)
         add(NAV_LOITER_UNLIM, FRAME_RELATIVE, [0, 0, 0, None, glat, glon, gz - home_alt])
     cruise = float(speeds.max()) if len(speeds) else m.cruise_speed_mps  # as flown (replans)
     return {
