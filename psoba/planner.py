@@ -1,15 +1,14 @@
 """plan(scene, algorithm, params, rng) -> Plan: the whole planning stage.
 
 Decode (encoding), cost (cost), optimise (optim), smooth (bspline): the node path the optimiser
-found, its smoothed curve, the cost terms of both, whether the smoothed curve is feasible and, if
-not, which constraint it breaks and where. A Plan never pretends: ``feasible`` and
-``manoeuvre_ok`` are measured on the smoothed curve, which is what is flown.
+found, its smoothed curve, the cost terms of both, whether the smoothed curve is feasible (clear of
+obstacles; ``manoeuvre_ok``: within the pitch, turn and segment limits) and, if not, why and where.
 
 Constraints (``PlanParams.constraints``, docs/model.md): ``soft``, the default of the library
 and the paper's method, every limit a graded penalty in the cost; ``hard``, candidates compared
 by Deb's feasibility rules on the total violation (``psoba.optim.rules``, ``CostModel.evaluate``)
-with the obstacles kept ``obstacle_margin_m`` away, and a best path that still breaks a limit
-on its flown curve repaired (``psoba.repair``). The command line's default is hard.
+with the obstacles kept ``obstacle_margin_m`` away, a best path that still breaks a limit on its
+flown curve repaired (``psoba.repair``). The command line's default is hard.
 """
 
 from __future__ import annotations
@@ -403,13 +402,14 @@ def plan(
             cost = float(model(nodes[None])[0])
     t_raw = _floats(raw_model.terms(nodes))
     t_smooth = _floats(smooth_model.terms(nodes))
-    # Feasibility is judged on the output curve, denser than the optimiser's samples: what the
-    # samples skipped over is found here, and the plan says so.
+    # Feasibility on the output curve, denser than the optimiser's samples (what they skipped)
     violations = tuple(scene_model.violations_on(curve))
     cp = params.cost
     feasible = not violations
-    if feasible:
+    man_ok = cm.within(cp.max_pitch_deg, cp.max_turn_deg, cp.min_segment_m)
+    if feasible:  # clear of every obstacle; the pitch and turn limits are the checks' to judge
         msg = f"feasible path of {arc_length(curve):.1f} m found by {alg.name.upper()}"
+        msg += "" if man_ok else ", clear of every obstacle but not within the manoeuvre limits"
     else:
         msg = (
             f"no feasible path found by {alg.name.upper()} in {res.nit} iterations: the best "
@@ -434,7 +434,7 @@ def plan(
         terms_smoothed=t_smooth,
         feasible=feasible,
         violations=violations,
-        manoeuvre_ok=cm.within(cp.max_pitch_deg, cp.max_turn_deg, cp.min_segment_m),
+        manoeuvre_ok=man_ok,
         length_m=float(arc_length(curve)),
         max_turn_deg=cm.max_turn_deg,
         max_pitch_deg=cm.max_pitch_deg,

@@ -380,3 +380,21 @@ def test_a_rerun_leaves_no_output_of_an_earlier_run(tmp_path, capsys):
     )
     assert sorted(p.name for p in out.iterdir()) == ["flight.npz", "notes.txt", "report.json"]
     assert json.loads((out / "report.json").read_text())["seed"] == 2
+
+
+def test_a_plan_over_its_manoeuvre_limits_is_not_called_plainly_feasible():
+    # clear of every obstacle (feasible: it is flown and the checks judge it) but over a limit
+    from types import SimpleNamespace
+
+    from validation.cli_text import plan_summary
+
+    terms = {"fuel": 1.0, "altitude": 0.1, "collision": 0.0, "manoeuvre": 0.5}
+    p = SimpleNamespace(
+        terms_smoothed=terms, algorithm="psoba", seed=1, params=SimpleNamespace(pop=10, n_nodes=8),
+        iterations=5, nfev=60, plan_time_s=0.1, final_iteration=4, cost=1.6, length_m=2446.2,
+        max_turn_deg=127.7, max_pitch_deg=32.6, feasible=True, manoeuvre_ok=False, message="m",
+    )  # fmt: skip
+    assert "feasible, over its manoeuvre limits: m" in plan_summary(p)
+    assert "max turn 127.7°, max pitch 32.6°, feasible: m" in plan_summary(
+        SimpleNamespace(**{**vars(p), "manoeuvre_ok": True})
+    )

@@ -263,7 +263,10 @@ def test_a_gates_clearance_that_lifts_an_end_over_the_ceiling_is_refused(write_s
     scene = load_scene(write_scene(HIGH.replace("BASE", "4960.0")))  # the points 20 m up: 4980 m
     m300 = FlyLimits.for_vehicle(VEHICLES["m300class"])
     require_ceiling(scene, m300, "m300class")  # 4980 m: flown
-    with pytest.raises(InputError, match=r"start.s take-off point \(the minimum clearance above it\) reaches 5005\.00 m"):
+    with pytest.raises(
+        InputError,
+        match=r"start.s take-off point \(the minimum clearance above it\) reaches 5005\.00 m",
+    ):
         require_ceiling(scene, replace(m300, min_clearance_m=45.0), "m300class")
 
 

@@ -171,7 +171,7 @@ def plan_summary(p) -> str:
         f"nodes      {note}" if note else None,
         f"cost       {p.cost:.4f} (fuel {t['fuel']:.3f}, altitude {t['altitude']:.3f}, collision {t['collision']:.3f}, manoeuvre {t['manoeuvre']:.3f})",
         f"path       {_fmt_km(p.length_m)} smoothed, max turn {p.max_turn_deg:.1f}°, max pitch {p.max_pitch_deg:.1f}°, "
-        f"{'feasible' if p.feasible else 'NOT feasible'}: {p.message}",
+        f"{'NOT feasible' if not p.feasible else 'feasible' if p.manoeuvre_ok else 'feasible, over its manoeuvre limits'}: {p.message}",
     ]
     return "\n".join(r for r in rows if r is not None)
 
