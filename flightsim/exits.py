@@ -132,14 +132,20 @@ def took_off(clearance_m: float) -> bool:
     return clearance_m > TAKEN_OFF_M
 
 
-def touchdown(t: float, s: State, goal: tuple[float, float, float], tolerance_m: float) -> Exit:
+def touchdown(
+    t: float, s: State, goal: tuple[float, float, float], tolerance_m: float, slope_deg: float = 0.0
+) -> Exit:
     """An airborne vehicle touching the terrain: a crash if it comes down too fast, moves
-    sideways too fast or leans too far (the constants above); else a landing, which ends the
-    flight: at the goal (within ``tolerance_m``) completed, elsewhere landed away from it."""
+    sideways too fast or leans too far (the constants above), or touches ground sloping
+    ``slope_deg`` steeper than a vehicle on its gear stands on (``MAX_STANDING_SLOPE_DEG``: it
+    tips over); else a landing, which ends the flight: at the goal (within ``tolerance_m``)
+    completed, elsewhere landed away from it."""
     sink, side = -s.vz, math.hypot(s.vx, s.vy)
     lean = tilt_rad(s.roll, s.pitch)
     at = f"at t = {t:.2f} s at {_at(s)}"
-    if sink > TOUCHDOWN_MAX_MPS:
+    if slope_deg > MAX_STANDING_SLOPE_DEG:
+        why = f"on ground sloping {slope_deg:.0f}° (a vehicle on its gear tips over past {MAX_STANDING_SLOPE_DEG:g}°)"
+    elif sink > TOUCHDOWN_MAX_MPS:
         why = f"coming down at {sink:.1f} m/s (a landing is {TOUCHDOWN_MAX_MPS:g} m/s or slower)"
     elif side > TOUCHDOWN_MAX_SIDE_MPS:
         why = f"moving sideways at {side:.1f} m/s (a landing is {TOUCHDOWN_MAX_SIDE_MPS:g} m/s or slower)"
@@ -171,6 +177,7 @@ class TerrainContact:
         tolerance_m: float,
     ) -> None:
         self.fp, self.goal, self.tolerance_m = footprint, goal, tolerance_m
+        self.terrain = terrain
         self.highest = HighestTerrain(terrain, footprint.rotor_radius_m)
         gx, gy = (np.abs(g).max(initial=0.0) for g in terrain._grad)
         self.near_m = footprint.max_below_m + footprint.rotor_radius_m * math.hypot(gx, gy)
@@ -194,7 +201,8 @@ class TerrainContact:
         if airborne:
             if not self.touching(s, ground_m, wow):
                 return None
-            return touchdown(t, s, self.goal, self.tolerance_m)
+            slope = math.degrees(float(self.terrain.slope(np.array([[s.x, s.y]]))[0]))
+            return touchdown(t, s, self.goal, self.tolerance_m, slope)
         lean = tilt_rad(s.roll, s.pitch)
         if lean <= TOUCHDOWN_MAX_LEAN_RAD or not self.touching(s, ground_m, wow):
             return None

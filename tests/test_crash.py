@@ -131,6 +131,10 @@ def test_each_touchdown_rule():
         _state(roll=DEG(35), v=(0, 0, -0.5)),  # tipping over
     ):
         assert exits.touchdown(1.0, s, goal, 2.0)[0] is ExitStatus.CRASHED_TERRAIN
+    # on a cliff: gently, level, at the goal, but where a vehicle on its gear tips over
+    status, why = exits.touchdown(1.0, _state(v=(0, 0, -0.5)), goal, 2.0, slope_deg=72.0)
+    assert status is ExitStatus.CRASHED_TERRAIN and "sloping 72°" in why
+    assert exits.touchdown(1.0, _state(v=(0, 0, -0.5)), goal, 2.0, 25.0)[0] is ExitStatus.COMPLETED
 
 
 # ------------------------------------------------------------------ buildings

@@ -116,3 +116,16 @@ def test_a_start_over_a_slope_too_low_to_clear_it_is_refused(write_scene, tmp_pa
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "its gear or rotors would touch it" in err[0], err
     assert not (tmp_path / "c").exists()
+
+
+def test_a_goal_held_too_low_over_a_slope_is_refused(write_scene, tmp_path, capsys):
+    # the goal 0.31 m over the 46° slope: the flight would end holding there, its uphill rotor
+    # on the ground (it once "landed at the goal" on a cliff and passed)
+    slope = "[[terrain.peaks]]\ncenter = [20.0, 120.0]\nheight = 150.0\nspread = [1000.0, 120.0]\n"
+    text = CLI_SCENE.replace("[180.0, 170.0, 10.0]", "[180.0, 20.0, 0.31]")
+    scene = write_scene(text.replace("[20.0, 20.0, 0.0]", "[20.0, 120.0, 0.0]") + slope)
+    argv = ["--scene", str(scene), "--pop", "6", "--iterations", "2", "--replan", "0"]
+    assert main([*argv, "--no-recording", "--quiet", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the goal is 0.31 m above the ground" in err[0], err
+    assert "end on the ground" in err[0] and not (tmp_path / "o").exists()

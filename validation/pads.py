@@ -57,24 +57,26 @@ def flown_required_clearance(
     return req
 
 
-def check_start_clear(scene: Scene, fp: Footprint) -> None:
-    """InputError when the mission starts in the air (``START_ON_GROUND_M`` or more above the
-    terrain, so the flight begins hovering there) but so low over a slope that the vehicle's
-    gear or rotors, level, reach the terrain within the rotor radius: a start that is neither on
-    the ground nor clear of it."""
+def check_ends_clear(scene: Scene, fp: Footprint) -> None:
+    """InputError when the mission starts or ends in the air (``START_ON_GROUND_M`` or more
+    above the terrain, so the flight begins or ends hovering there) but so low over a slope that
+    the vehicle's gear or rotors, level, reach the terrain within the rotor radius: an end that
+    is neither on the ground nor clear of it."""
     m, t = scene.mission, scene.terrain
-    if m.start_agl_m < START_ON_GROUND_M:
-        return
-    xy = np.array([m.start_m[:2]])
-    rise = float(highest_terrain(t, xy, fp.rotor_radius_m)[0] - t.height(xy)[0])
-    below = fp.gear_drop_m  # level, the gear is the lowest point (flown_required_clearance)
-    if m.start_agl_m - below < rise:
-        raise InputError(
-            f"the start is {m.start_agl_m:g} m above the ground, but the ground rises "
-            f"{rise:.2f} m within the vehicle's {fp.rotor_radius_m:.2f} m rotor radius: its gear or "
-            f"rotors would touch it; start on the ground (0 m, on ground less steep than 30°) "
-            f"or more than {rise + below:.2f} m above it"
-        )
+    for what, end, agl, verb in (("start", m.start_m, m.start_agl_m, "start"),
+                                 ("goal", m.goal_m, m.goal_agl_m, "end")):  # fmt: skip
+        if agl < START_ON_GROUND_M:
+            continue
+        xy = np.array([end[:2]])
+        rise = float(highest_terrain(t, xy, fp.rotor_radius_m)[0] - t.height(xy)[0])
+        below = fp.gear_drop_m  # level, the gear is the lowest point (flown_required_clearance)
+        if agl - below < rise:
+            raise InputError(
+                f"the {what} is {agl:g} m above the ground, but the ground rises {rise:.2f} m "
+                f"within the vehicle's {fp.rotor_radius_m:.2f} m rotor radius: its gear or rotors "
+                f"would touch it; {verb} on the ground (0 m, on ground less steep than 30°) or "
+                f"more than {rise + below:.2f} m above it"
+            )
 
 
 def airborne(clearance_m: np.ndarray) -> slice:

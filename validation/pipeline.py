@@ -72,7 +72,7 @@ from .checks import (
 from .cli_text import flight_height_agl
 from .dossier_provenance import provenance
 from .flown import cut_short
-from .pads import check_start_clear
+from .pads import check_ends_clear
 from .preflight import require_flight
 from .replan import planned_with
 from .weather_text import turbulence_figures
@@ -216,7 +216,7 @@ def judge(
         speed = speed or SpeedLimits(cruise_mps=scene.mission.cruise_speed_mps)
         ref = flight_reference(flight_path(scene, p), speed)
         craft = make_vehicle(scene, load=load)
-        check_start_clear(scene, craft.footprint)  # InputError: neither on the ground nor clear
+        check_ends_clear(scene, craft.footprint)  # InputError: neither on the ground nor clear
         log = fly(
             craft,
             default_controller(craft),

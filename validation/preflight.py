@@ -1,7 +1,7 @@
 """Preflight: what no flight could meet, refused (InputError: one line, exit 2 at the command
 line) before anything is planned: a take-off charge at or below the landing reserve, a cruise the
-vehicle cannot keep up, a mission whose ends lie above the vehicle's service ceiling, a start in
-the air too low over a slope to hover."""
+vehicle cannot keep up, a mission whose ends lie above the vehicle's service ceiling, a start or
+goal in the air too low over a slope to hover at."""
 
 from __future__ import annotations
 
@@ -81,15 +81,15 @@ def require_ceiling(scene: Scene, lim: FlyLimits, vehicle: str) -> None:
             )
 
 
-def require_start_clear(scene: Scene, load: Loadout) -> None:
-    """Refuse (InputError) a start in the air so low over a slope that the vehicle's gear or
-    rotors would touch the ground (``validation.pads.check_start_clear``, on the footprint
+def require_ends_clear(scene: Scene, load: Loadout) -> None:
+    """Refuse (InputError) a start or goal in the air so low over a slope that the vehicle's gear
+    or rotors would touch the ground (``validation.pads.check_ends_clear``, on the footprint
     read from the vehicle's model files)."""
     from flightsim.aircraft import model_footprint
 
-    from .pads import check_start_clear
+    from .pads import check_ends_clear
 
-    check_start_clear(scene, model_footprint(load.spec.jsbsim_root, load.spec.model))
+    check_ends_clear(scene, model_footprint(load.spec.jsbsim_root, load.spec.model))
 
 
 def require_flight(scene: Scene, load: Loadout, limits: FlyLimits) -> None:
@@ -97,4 +97,4 @@ def require_flight(scene: Scene, load: Loadout, limits: FlyLimits) -> None:
     require_charge(load, limits)
     require_cruise(scene, load)
     require_ceiling(scene, limits, load.spec.name)
-    require_start_clear(scene, load)
+    require_ends_clear(scene, load)
