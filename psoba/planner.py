@@ -23,6 +23,7 @@ from .blocked import blocking
 from .bspline import SplineBasis, arc_length
 from .constraints import Breach, Limits, measure
 from .cost import CostModel, CostParams, CostWeights, Violation
+from .dense import checked_points
 from .encoding import Encoding, random_paths
 from .errors import InputError, require_in, require_int
 from .manoeuvre import curve_manoeuvres, plane_spacing_m
@@ -402,8 +403,7 @@ def plan(
             cost = float(model(nodes[None])[0])
     t_raw = _floats(raw_model.terms(nodes))
     t_smooth = _floats(smooth_model.terms(nodes))
-    # Feasibility on the output curve, denser than the optimiser's samples (what they skipped)
-    violations = tuple(scene_model.violations_on(curve))
+    violations = tuple(scene_model.violations_on(checked_points(curve, scene)))  # and between
     cp = params.cost
     feasible = not violations
     man_ok = cm.within(cp.max_pitch_deg, cp.max_turn_deg, cp.min_segment_m)

@@ -111,3 +111,63 @@ def test_the_planned_checks_see_a_thin_wall_and_the_summary_warns(write_scene):
 def test_no_warning_on_the_built_in_scenes():
     for name in ("paper", "real_dem"):
         assert thin_warning(load_scene(name)) is None
+
+
+# ------------------------------------------------------------------ the terrain between samples
+RIDGE = """
+name = "ridge"
+[terrain]
+extent = [1200.0, 200.0]
+cell = 10.0
+base = 0.0
+[mission]
+start = [20.0, 100.0, 0.0]
+goal = [1180.0, 100.0, 20.0]
+[airspace]
+min_clearance = 10.0
+"""
+
+
+def _ridge_scene(write_scene):
+    from dataclasses import replace
+
+    from psoba.terrain import Terrain
+
+    sc = load_scene(write_scene(RIDGE))
+    h = np.array(sc.terrain.heights_m)
+    h[:, 60] = 60.0  # one node column (x = 600 m) 60 m high: a ridge 20 m wide at its foot
+    return replace(sc, terrain=Terrain(h, sc.terrain.dx_m, sc.terrain.dy_m))
+
+
+def test_a_ridge_between_two_samples_is_found(write_scene):
+    from psoba.cost import CostModel
+    from psoba.dense import checked_points
+
+    sc = _ridge_scene(write_scene)
+    # a straight line 20 m up, sampled every 31 m: no sample within 10 m of the crest
+    line = np.column_stack([np.linspace(20.0, 1180.0, 38), np.full(38, 100.0), np.full(38, 20.0)])
+    assert np.abs(line[:, 0] - 600.0).min() > 10.0
+    assert sc.terrain.clearance(line).min() >= 10.0  # the samples alone see the plain only
+    assert not CostModel(sc, 10).violations_on(line)
+    pts = checked_points(line, sc)
+    assert np.all(np.diff(pts[:, 0]) > 0)  # in order along the line, none twice
+    assert {tuple(p) for p in line} <= {tuple(p) for p in pts}  # the samples are kept
+    gx = np.round((pts[:, 0] - sc.terrain.x0_m) / sc.terrain.dx_m, 9)
+    assert set(range(3, 118)) <= set(gx)  # every node line crossed is a point
+    assert sc.terrain.clearance(pts).min() == -40.0  # on the crest's node line
+    (v,) = CostModel(sc, 10).violations_on(pts)
+    assert v.constraint.startswith("below the minimum clearance") and v.where_m[0] == 600.0
+
+
+def test_the_planned_check_sees_the_ridge(write_scene):
+    from dataclasses import replace
+
+    from psoba.planner import PlanParams, plan
+    from validation.checks import FlyLimits, plan_checks
+
+    sc = _ridge_scene(write_scene)
+    p = plan(sc, "ba", PlanParams(pop=6, iterations=2, n_nodes=8), rng=0)
+    line = np.column_stack([np.linspace(20.0, 1180.0, 38), np.full(38, 100.0), np.full(38, 20.0)])
+    by = {c.id: c for c in plan_checks(sc, replace(p, curve=line), FlyLimits())}
+    c = by["planned_terrain_clearance"]
+    assert not c.passed and c.value == -40.0 and c.where[0] == 600.0, c

@@ -37,6 +37,7 @@ from typing import Literal
 import numpy as np
 
 from psoba import geometry
+from psoba.dense import checked_points
 from psoba.errors import require_in
 from psoba.manoeuvre import (
     node_points,
@@ -303,17 +304,18 @@ def plan_checks(scene: Scene, plan: Plan, lim: FlyLimits) -> list[CheckResult]:
     d_min = scene.airspace.min_clearance_m if lim.min_clearance_m is None else lim.min_clearance_m
     ceiling = scene.airspace.ceiling_agl_m if lim.ceiling_agl_m is None else lim.ceiling_agl_m
     c = plan.curve
-    clear = scene.terrain.clearance(c)
+    dense = checked_points(c, scene)  # the terrain between samples too (psoba.dense)
+    clear = scene.terrain.clearance(dense)
     out = [
         _min_check(
             "planned_terrain_clearance",
             clear,
             d_min,
             "m",
-            c,
+            dense,
             detail="the plan runs between the take-off and landing points, at d_min or more",
         ),
-        _max_check("planned_ceiling", clear, ceiling, "m AGL", c),
+        _max_check("planned_ceiling", clear, ceiling, "m AGL", dense),
     ]
     if lim.max_altitude_amsl_m is not None:
         out.append(
