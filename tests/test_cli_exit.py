@@ -72,3 +72,19 @@ def test_describe_refuses_what_a_run_refuses(base, capsys, extra, words):
     assert cli.main(["--scene", str(base), "--describe", *extra]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and words in err
+
+
+def test_the_verdict_line_names_a_dispersed_crash_first():
+    # the failures replanning can act on left a dispersed crash out of the line
+    from types import SimpleNamespace
+
+    from validation.replan import dispersed_note
+
+    entry = {
+        "chosen": True, "flyable": False, "verdict": "flyable", "outcome": "not replanned (--replan 0)",
+        "robustness": {"n": 3, "flyable": 1, "failures": {"cross_track": 1, "crash_or_loss_of_control": 1}},
+        "actionable": [{"check": "cross_track", "count": 1, "source": "dispersions"}],
+    }  # fmt: skip
+    note = dispersed_note(SimpleNamespace(attempts=[SimpleNamespace(entry=entry)]))
+    assert note.startswith("1 of 3 dispersed flights crashed or lost control; ")
+    assert "1 of 3 dispersed flights failed cross_track; not replanned" in note

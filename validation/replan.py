@@ -336,11 +336,19 @@ def dispersed_note(o) -> str:
     chosen = next((a.entry for a in o.attempts if a.entry["chosen"]), None)
     if chosen is None or chosen["flyable"] or chosen["verdict"] != "flyable":
         return ""
-    n = (chosen["robustness"] or {}).get("n")
-    parts = [
-        f"{f['count']} of {n} dispersed flight{'s' * (n != 1)} failed {f['check']}"
-        for f in chosen["actionable"]
-        if f["source"] == "dispersions"
+    rob = chosen["robustness"] or {}
+    n, failures = rob.get("n"), dict(rob.get("failures") or {})  # every failed check, by count
+    if not failures:  # an entry of an older report: the failures replanning could act on
+        failures = {
+            f["check"]: f["count"] for f in chosen["actionable"] if f["source"] == "dispersions"
+        }
+    crash = failures.pop("crash_or_loss_of_control", 0)  # the headline: named first
+    parts = [f"{crash} of {n} dispersed flight{'s' * (n != 1)} crashed or lost control"] * bool(
+        crash
+    )
+    parts += [
+        f"{count} of {n} dispersed flight{'s' * (n != 1)} failed {check}"
+        for check, count in failures.items()
     ]
     if not parts:
         return ""
