@@ -243,6 +243,35 @@ def test_bad_campaign_gates_files(tmp_path, capsys, content, fragment):
     )
 
 
+@pytest.mark.parametrize(
+    ("content", "extra", "fragment"),
+    [
+        ('[campaign]\n"pso.mean_cost" = { max = 1 }\n', [], "pso is not among this campaign's"),
+        ('[campaign]\n"*.flyable_rate" = { min = 0.9 }\n', ["--no-fly"], "only plans (--no-fly)"),
+        ('[campaign]\n"psoba.flyable_probability" = { min = 0.9 }\n', [], "give --dispersions"),
+        ('[baseline]\n"*.mean_cost" = { rel = 0.05 }\n', [], "no --baseline campaign"),
+    ],
+)
+def test_a_campaign_gate_it_cannot_measure_is_refused_before_its_runs(
+    tmp_path, capsys, content, extra, fragment
+):
+    # once found only after the whole campaign, as a failed gate (exit 1)
+    g = tmp_path / "g.toml"
+    g.write_text(content)
+    argv = ["campaign", "--scene", "paper", "--algorithms", "psoba,ba", *extra]
+    _exit_2([*argv, "--out", str(tmp_path / "o"), "--gates", str(g)], capsys, fragment)
+    assert not (tmp_path / "o").exists()
+
+
+def test_baseline_tolerances_without_a_baseline_are_refused(tmp_path, capsys):
+    # a CI command that lost its --baseline stayed green with nothing compared
+    g = tmp_path / "g.toml"
+    g.write_text('[baseline]\n"plan.cost" = { rel = 0.0 }\n')
+    argv = ["--scene", "paper", "--out", str(tmp_path / "o"), "--gates", str(g)]
+    _exit_2(argv, capsys, "[baseline] tolerances, but no --baseline report")
+    assert not (tmp_path / "o").exists()
+
+
 def test_a_campaign_baseline_of_another_scene_exits_2(tmp_path, capsys):
     b = tmp_path / "campaign.json"
     b.write_text(json.dumps({"format": 1, "spec": {"scene": "real_dem"}, "summary": {}}))

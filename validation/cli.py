@@ -307,6 +307,11 @@ def _command(argv: list[str]) -> int:
         base_probe = {"scene": {"name": scene.name}}
         baseline = load_baseline(args.baseline, base_probe) if args.baseline else None
         tolerances = gates.tolerances if (gates and gates.tolerances) else None
+        if tolerances and baseline is None:  # a CI command that lost its --baseline: not green
+            raise InputError(
+                f"{args.gates}: [baseline] tolerances, but no --baseline report to compare "
+                "with; give --baseline REPORT.json or drop the [baseline] table"
+            )
         if baseline is not None:  # a metric it cannot be compared on: refused, not left out
             check_baseline(args.baseline, baseline, tolerances)
         out = Path(args.out) if args.out else dispersions.default_out(args, scene.name)

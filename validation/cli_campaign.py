@@ -246,6 +246,12 @@ def campaign_main(argv: list[str]) -> int:
         replan=args.replan if args.fly else 0,
     )
     gates = campaign.load_campaign_gates(args.gates) if args.gates else None
+    if gates is not None:  # what this campaign cannot measure: refused before its runs
+        from .campaign.gates import check_campaign_gates
+
+        check_campaign_gates(
+            str(args.gates), gates, algs, spec.fly, args.dispersions, bool(args.baseline)
+        )
     baseline = (
         campaign.load_campaign_baseline(args.baseline, args.scene, gates, algs)
         if args.baseline

@@ -177,3 +177,42 @@ def load_campaign_baseline(
     if gates is not None:
         check_campaign_baseline(path, base, gates, algorithms)
     return base
+
+
+# the summary metrics only flights give (flyable_probability: only dispersed flights)
+FLOWN_ROW = ("flyable", "flyable_first", "attempts", "max_cross_track_m", "min_terrain_clearance_m",
+             "min_obstacle_clearance_m", "max_tilt_deg", "motor_saturation_frac", "flight_time_s")  # fmt: skip
+FLOWN = {"flyable_rate", "flyable_first_rate", "flyable_probability"} | {
+    f"mean_{m}" for m in FLOWN_ROW
+}
+
+
+def check_campaign_gates(
+    file: str, gates: CampaignGates, algs, fly: bool, dispersions, baseline: bool
+) -> None:
+    """InputError, before any run, for a gate this campaign cannot measure: on an algorithm it
+    does not run, on a flight metric when it only plans, on the dispersed flights' probability
+    without ``--dispersions``; or for ``[baseline]`` tolerances without a baseline to compare."""
+    for table, keys in (("campaign", gates.bounds), ("baseline", gates.tolerances)):
+        for alg, metric in keys:
+            key = f'{file}: {table}."{alg}.{metric}"'
+            if alg != "*" and alg not in algs:
+                raise InputError(
+                    f"{key}: {alg} is not among this campaign's algorithms "
+                    f"({', '.join(algs)}); run it (--algorithms) or drop the gate"
+                )
+            if metric in FLOWN and not fly:
+                raise InputError(
+                    f"{key}: a flight's metric, and this campaign only plans (--no-fly); "
+                    "fly it or drop the gate"
+                )
+            if metric == "flyable_probability" and not dispersions:
+                raise InputError(
+                    f"{key}: the dispersed flights' probability, and this campaign flies none; "
+                    "give --dispersions N or drop the gate"
+                )
+    if gates.tolerances and not baseline:
+        raise InputError(
+            f"{file}: [baseline] tolerances, but no --baseline campaign to compare with; "
+            "give --baseline CAMPAIGN.json or drop the [baseline] table"
+        )
