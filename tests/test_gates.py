@@ -417,3 +417,14 @@ def test_the_thrust_and_yaw_figures_are_gate_metrics():
     # a lower share at the thrust cap and a lower yaw rate are better
     for name in ("flight.thrust_limit_frac", "flight.max_yaw_rate_deg_s"):
         assert name in REPORT_METRICS and direction(name) == LOWER
+
+
+def test_a_gate_without_a_value_says_why():
+    # it once said "(no flight?)" of a flight flown on ideal sensors or in a scene without obstacles
+    from validation.gates import missing_reason
+
+    flown = {"flight": {"navigation": None, "min_obstacle_clearance_m": None}}
+    assert "not flown" in missing_reason({"flight": None}, "flight.max_tilt_deg")
+    assert "ideal sensors" in missing_reason(flown, "flight.navigation.max_horizontal_error_m")
+    assert "no obstacles" in missing_reason(flown, "flight.min_obstacle_clearance_m")
+    assert "did not measure" in missing_reason(flown, "flight.max_yaw_rate_dps")

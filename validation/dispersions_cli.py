@@ -21,6 +21,7 @@ flight's index, seed and conditions) and its recording are those of that flight.
 
 from __future__ import annotations
 
+import math
 import shlex
 import sys
 import time
@@ -221,11 +222,14 @@ def disperse(args, scene, o, seed: int | None = None):
 
 
 def gate_notes(results) -> str:
-    """Below the gates table: what each failed robustness gate says of the worst flight."""
+    """Below the gates table: what each failed robustness gate says of the worst flight, and
+    why a gate failed for want of a value."""
     notes = [
         f"       {c.name}: {c.detail}"
         for c in results
-        if not c.passed and c.name.startswith("gate robustness.") and c.detail
+        if not c.passed
+        and c.detail
+        and (c.name.startswith("gate robustness.") or not math.isfinite(c.value))
     ]
     return "".join("\n" + n for n in notes)
 

@@ -281,10 +281,27 @@ def metric(report: dict, name: str) -> float | None:
     return value_of(v)
 
 
+def missing_reason(report: dict, name: str) -> str:
+    """Why ``report`` holds no value for the metric ``name``, for a gate that fails on it."""
+    flight = report.get("flight")
+    if name.startswith("flight.") and not isinstance(flight, dict):
+        return "the report has no value for this metric: the plan was not flown"
+    if name.startswith("flight.navigation.") and not (flight or {}).get("navigation"):
+        return (
+            "the report has no value for this metric: the flight was flown on the true state "
+            "(ideal sensors), with no navigation filter to measure"
+        )
+    if name == "flight.min_obstacle_clearance_m":
+        return (
+            "the report has no value for this metric: the scene has no obstacles to measure it from"
+        )
+    return "the report has no value for this metric: this run did not measure it"
+
+
 def evaluate_gates(report: dict, gates: Gates) -> list[CheckResult]:
     out = []
     for name, bounds in gates.bounds.items():
-        missing = "the report has no value for this metric (no flight?)"
+        missing = missing_reason(report, name)
         if name.startswith("robustness.") and "dispersion" in report:
             continue  # a replayed dispersed flight: one flight has no robustness to bound
         if name.startswith("robustness."):
