@@ -3,6 +3,8 @@ the replay of one flight, robustness gates, the recording, campaigns, bad input,
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import math
 import os
@@ -32,7 +34,7 @@ from validation.dispersions import (
     flight_seed,
     robustness,
 )
-from validation.dispersions_stats import check_margins, percentiles
+from validation.dispersions_stats import check_margins, conditions_words, percentiles
 from validation.recording_dispersions import spread
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -363,8 +365,13 @@ def test_the_replay_flies_the_run_s_flight_exactly(dispersed, tmp_path):
     w = report["robustness"]["worst"]
     argv = w["replay"].split()[1:] + ["--out", str(tmp_path / "replay")]
     assert "--gates" in argv  # the same limits, so the same checks
-    assert cli.main(argv) == 1  # that flight broke the mean-wind limit
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert cli.main(argv) == 1  # that flight broke the mean-wind limit
     r = json.loads((tmp_path / "replay" / "report.json").read_text())
+    (line,) = [v for v in buf.getvalue().splitlines() if v.startswith("replay ")]
+    assert f"dispersed flight {w['index']} of " in line and str(w["seed"]) in line
+    assert conditions_words(r["dispersion"]["conditions"]) in line  # not the nominal's
     flight = report["robustness"]["flights"][w["index"]]
     assert r["dispersion"]["index"] == w["index"] and r["dispersion"]["seed"] == w["seed"]
     assert r["dispersion"]["conditions"] == flight["conditions"]

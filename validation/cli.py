@@ -380,6 +380,8 @@ def _command(argv: list[str]) -> int:
         stage = None
         if not args.quiet:
             print(plan_summary(outcome.plan))
+            if (which := getattr(outcome, "dispersion", None)) is not None:  # a replay's own
+                print(dispersions.replay_line(which))
             if outcome.log is not None:
                 print(flight_summary(outcome.log, outcome.wind, outcome.checks))
             if outcome.robustness is not None:

@@ -221,6 +221,18 @@ def disperse(args, scene, o, seed: int | None = None):
     return replace(o, robustness=Robustness(block, tracks, ref, describe, wall))
 
 
+def replay_line(which: dict) -> str:
+    """The summary's line of a replayed dispersed flight: which one, under what it flew (the
+    weather, vehicle and sensors lines above it are the run's nominal ones)."""
+    from .dispersions import conditions_words
+
+    return (
+        f"replay     dispersed flight {which['index']} of {which['of']} (seed {which['seed']}), "
+        f"flown under {conditions_words(which['conditions'])}; the weather, vehicle and sensors "
+        "above are the run's nominal ones"
+    )
+
+
 def gate_notes(results) -> str:
     """Below the gates table: what each failed robustness gate says of the worst flight, and
     why a gate failed for want of a value."""
