@@ -165,9 +165,8 @@ def load_dem(
         crs = frame.crs
         offset, x0_m, y0_m = (X0, Y0), 0.0, 0.0
         geo = None
-        if factor == 1 and frame.geographic:
-            window = None if window_m is None else (X0, Y0, X1, Y1)
-            geo = geographic_frame(frame, ds, window, GROUND_SCALE_TOLERANCE)
+        if factor == 1 and frame.geographic:  # no window: the whole rectangle, as [0, 0, w, d]
+            geo = geographic_frame(frame, ds, (X0, Y0, X1, Y1), GROUND_SCALE_TOLERANCE)
         resampled = factor > 1 or (frame.reprojected and geo is None)
         if not resampled:  # the DEM's own cells, one node on each cell centre (psoba.dem_grid)
             if geo is not None:

@@ -79,29 +79,22 @@ def geographic_frame(frame, ds, window, tolerance):
     more than 87 km deep at 36° N, or within 3.5° of the equator).
 
     ``window`` is (x0, y0, x1, y1) in ``frame.crs`` (whose south-west corner becomes the origin
-    and whose size in metres is kept), or None for the whole DEM (from its south-west cell
-    centre to its north-east one). Returns (crs, rect, origin, scale): the frame's CRS, the
+    and whose size in metres is kept; the whole DEM is the window of its whole rectangle, so that
+    a window from [0, 0] keeps its frame). Returns (crs, rect, origin, scale): the frame's CRS, the
     window in longitude and latitude, its origin (lon0, lat0) and the scales, metres per degree
     of longitude and latitude."""
     rasterio = lazy_rasterio()
     wgs84, a, inv_f, base = geodetic_datum(ds.crs, frame.label)
-    if window is None:
-        t = ds.transform
-        lons = (t.c + 0.5 * t.a, t.c + (ds.width - 0.5) * t.a)
-        lats = (t.f + 0.5 * t.e, t.f + (ds.height - 0.5) * t.e)
-        lon0, lat0 = min(lons), min(lats)
-        lat_c = 0.5 * (lats[0] + lats[1])
-    else:
-        x0, y0, x1, y1 = window
-        # the window's corner in the DEM's own degrees (through its datum shift, if any)
-        lon, lat = transform_points(
-            frame.label,
-            frame.crs,
-            "EPSG:4326" if wgs84 else ds.crs,
-            [x0, 0.5 * (x0 + x1)],
-            [y0, 0.5 * (y0 + y1)],
-        )
-        lon0, lat0, lat_c = float(lon[0]), float(lat[0]), float(lat[1])
+    x0, y0, x1, y1 = window
+    # the window's corner in the DEM's own degrees (through its datum shift, if any)
+    lon, lat = transform_points(
+        frame.label,
+        frame.crs,
+        "EPSG:4326" if wgs84 else ds.crs,
+        [x0, 0.5 * (x0 + x1)],
+        [y0, 0.5 * (y0 + y1)],
+    )
+    lon0, lat0, lat_c = float(lon[0]), float(lat[0]), float(lat[1])
     m, n = radii(lat_c, a, inv_f)
     east = n * math.cos(math.radians(lat_c))
     rc = min(1.0, east / m)
@@ -123,10 +116,7 @@ def geographic_frame(frame, ds, window, tolerance):
         )
     k = math.pi / 180.0
     scale = (m * rc * k, m * k)
-    if window is None:
-        rect = (lon0, lat0, max(lons), max(lats))
-    else:
-        rect = (lon0, lat0, lon0 + (x1 - x0) / scale[0], lat0 + (y1 - y0) / scale[1])
+    rect = (lon0, lat0, lon0 + (x1 - x0) / scale[0], lat0 + (y1 - y0) / scale[1])
     for lat in (rect[1], rect[3]):  # the scales are furthest off at the window's edges
         m_at, n_at = radii(lat, a, inv_f)
         east_at = n_at * math.cos(math.radians(lat))

@@ -71,7 +71,8 @@ def test_geographic_geotiff_is_projected_to_metres_north_up(tmp_path):
     assert ter.width_m == pytest.approx(
         (nx - 1) * res * 111_320 * np.cos(np.radians(36.55)), rel=3e-3
     )
-    pts = np.random.default_rng(3).uniform([0, 0], [ter.width_m, ter.depth_m], size=(200, 2))
+    x0, y0, x1, y1 = ter.bounds  # the nodes on the cell centres, from up to a cell off the origin
+    pts = np.random.default_rng(3).uniform([x0, y0], [x1, y1], size=(200, 2))
     ll = local_to_lonlat(ter, pts)
     expect = 200.0 + 1000.0 * (ll[:, 0] - lon0) + 3000.0 * (ll[:, 1] - lat0)
     np.testing.assert_allclose(ter.height(pts), expect, atol=0.05)
@@ -355,3 +356,22 @@ def test_block_means_leave_nodata_and_impossible_heights_out(tmp_path, monkeypat
     pts = np.array([[600.0, 280.0], [300.0, 570.0]])
     above = ter.height(pts) - plane(pts[:, 0], pts[:, 1])  # block maxima: above the plane
     assert above.min() >= -1e-3 and above.max() <= 9.0
+
+
+def test_a_geographic_dem_keeps_its_frame_under_a_window_from_its_corner(tmp_path):
+    # a window from [0, 0] once moved the origin (about 90 m east at 36° N on a 0.4° DEM)
+    lon0, lat0, res = -84.5, 36.0, 0.01
+    n = 40
+    elev = np.full((n, n), 300.0, dtype=np.float32)
+    path = write_tif(
+        tmp_path / "g.tif", elev, from_origin(lon0, lat0 + n * res, res, res), "EPSG:4326"
+    )
+    whole = load_dem(str(path))
+    win = load_dem(str(path), window_m=(0.0, 0.0, 5000.0, 5000.0))
+    o = np.array([[0.0, 0.0]])
+    np.testing.assert_allclose(local_to_lonlat(whole, o), local_to_lonlat(win, o), atol=1e-9)
+    # beyond it the east-west scale is each frame's own, the ground's at its centre's latitude:
+    # tan φ·Δφ = 0.23 % apart here, 2.2 m at 1 km east (against the 90 m the origin moved)
+    p = np.array([[1000.0, 1000.0]])
+    (a,), (b,) = local_to_lonlat(whole, p), local_to_lonlat(win, p)
+    assert abs(a[0] - b[0]) * 90_000 < 3.0 and abs(a[1] - b[1]) * 111_000 < 0.1
