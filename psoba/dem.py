@@ -66,6 +66,7 @@ from .dem_formats import (
     MAX_PLAUSIBLE_M,
     MIN_PLAUSIBLE_M,
     height_units,
+    implausible_words,
     lazy_rasterio,
     open_dem,
     read_heights,
@@ -183,8 +184,9 @@ def load_dem(
         n_missing = int(missing.sum())
         if n_missing > MAX_NODATA_FRACTION * heights.size:
             raise DemError(
-                f"{label}: {100 * n_missing / heights.size:.0f} % of the window is nodata; "
-                "choose a window over valid terrain or fill the DEM's voids first"
+                f"{label}: {100 * n_missing / heights.size:.0f} % of the window holds no height "
+                f"(nodata{implausible_words(ds, label)}); choose a window over valid terrain, "
+                "fill the DEM's voids, or give its heights in metres (the band's scale and unit)"
             )
         if n_missing:
             filled = fillnodata(

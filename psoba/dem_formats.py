@@ -430,3 +430,25 @@ def impossible(label: str, ds, what: str) -> DemError:
 def first_line(exc: BaseException) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
+
+
+def implausible_words(ds, label: str, size: int = 512) -> str:
+    """For a refusal of a window that is mostly nodata: how much of the DEM (read at most
+    ``size`` cells a side, nearest neighbour) holds values that are data but no terrain's
+    heights (outside ``MIN_PLAUSIBLE_M``…``MAX_PLAUSIBLE_M`` after the band's scale, offset and
+    unit), with their range; "" when none does."""
+    gain, shift, _ = height_units(ds, label)
+    shape = (min(ds.height, size), min(ds.width, size))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        src = ds.read(1, masked=True, out_shape=shape)
+    v = np.ma.compressed(src).astype(np.float64) * gain + shift
+    v = v[np.isfinite(v)]
+    bad = v[(v < MIN_PLAUSIBLE_M) | (v > MAX_PLAUSIBLE_M)]
+    if not bad.size:
+        return ""
+    return (
+        f", or values no terrain has: {100 * bad.size / src.size:.0f} % of the DEM's cells read "
+        f"{bad.min():.6g} to {bad.max():.6g} m, outside {MIN_PLAUSIBLE_M:g} to "
+        f"{MAX_PLAUSIBLE_M:g} m: heights in other units, or a band scale not set?"
+    )

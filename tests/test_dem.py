@@ -206,9 +206,19 @@ def test_nan_everywhere_is_refused(tmp_path):
         load_dem(str(p))
 
 
+def test_heights_no_terrain_has_are_named_as_such_not_as_voids(tmp_path):
+    # centimetres: no nodata cell, every value out of the plausible range
+    elev = np.full((20, 20), 30000.0, dtype=np.float32)
+    path = write_tif(tmp_path / "cm.tif", elev, from_origin(500000, 5200000, 30, 30), "EPSG:32632")
+    with pytest.raises(
+        DemError, match=r"values no terrain has: 100 % of the DEM's cells read 30000"
+    ):
+        load_dem(str(path))
+
+
 def test_mostly_nodata_window_refused_small_holes_filled(tmp_path):
     holes = [(r, c) for r in range(0, 30) for c in range(0, 50)]  # 75 % of the 40 × 50 grid
-    with pytest.raises(DemError, match="75 % of the window is nodata"):
+    with pytest.raises(DemError, match=r"75 % of the window holds no height \(nodata\)"):
         load_dem(str(projected_plane_tif(tmp_path, nodata_cells=holes)))
     few = [(10, 10), (10, 11), (11, 10), (30, 40)]
     ter = load_dem(str(projected_plane_tif(tmp_path, nodata_cells=few)))
