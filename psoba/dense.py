@@ -66,4 +66,3 @@ def checked_points(points: np.ndarray, scene) -> np.ndarray:
     out = p[chord].copy()
     out[inner] += s[inner, None] * (p[chord[inner] + 1] - p[chord[inner]])
     return out
-

@@ -211,6 +211,15 @@ def _load_terrain(r: _Reader, base_dir: Path) -> Terrain:
     return terrain
 
 
+def _off_terrain(terrain, xy, radius: float) -> bool:
+    """Whether a disc of ``radius`` about ``xy`` lies wholly off the terrain (a mistyped
+    centre: the restriction meant would be silently gone)."""
+    xmin, ymin, xmax, ymax = terrain.bounds
+    dx = max(xmin - xy[0], 0.0, xy[0] - xmax)
+    dy = max(ymin - xy[1], 0.0, xy[1] - ymax)
+    return math.hypot(dx, dy) > radius
+
+
 def load_scene(spec: str | Path) -> Scene:
     """Load a scene: a built-in name (``paper``, ``real_dem``) or a path to a .toml file;
     SceneError, one line naming the file, the key and the fix, for what it cannot be."""
@@ -310,6 +319,9 @@ def load_scene(spec: str | Path) -> Scene:
             )
         zname = z.string("name", "")
         z.done()
+        if _off_terrain(terrain, c, rad):
+            raise z.err("center", f"{list(c)} with its {rad:g} m radius does not reach the terrain",
+                        "move the zone onto the terrain")  # fmt: skip
         ground = float(terrain.height(np.array(c)))
         zones.append(NoFlyZone(c, rad, ground, ground + height, shape, zname))  # type: ignore[arg-type]
 
@@ -320,6 +332,9 @@ def load_scene(spec: str | Path) -> Scene:
         factor = t.number("factor", 1.0)
         tname = t.string("name", "")
         t.done()
+        if _off_terrain(terrain, c[:2], rad):
+            raise t.err("center", f"{list(c)} with its {rad:g} m radius does not reach the terrain",
+                        "move the threat onto the terrain")  # fmt: skip
         ground = float(terrain.height(np.array(c[:2])))
         threats.append(Threat((c[0], c[1], ground + c[2]), rad, factor, tname))
 

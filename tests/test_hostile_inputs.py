@@ -604,3 +604,20 @@ def test_a_threat_across_the_take_off_leg_is_refused_as_no_plan_can_avoid_it(tmp
         SceneError, match=r"take-off leg.*between 0 and 10 m.*threat radius from 1\.\d to 8\.\d m"
     ):
         load_scene(path)
+
+
+@pytest.mark.parametrize(
+    ("table", "centre"),
+    [("no_fly", "[5000.0, 50.0]"), ("threats", "[5000.0, 50.0, 10.0]")],
+)
+def test_a_zone_or_threat_wholly_off_the_terrain_is_refused(tmp_path, table, centre):
+    # a mistyped centre once silently dropped the restriction (a building's was refused)
+    from psoba.errors import SceneError
+    from psoba.scene import load_scene
+
+    body = FLAT.format(name="off", width=400.0, cell=5.0, goal_x=390.0, cruise=5.0)
+    ok = body + f"[[{table}]]\ncenter = {centre.replace('5000.0', '410.0')}\nradius = 20.0\n"
+    assert load_scene(scene_file(tmp_path, ok, "ok.toml"))  # 10 m off, its radius reaches in
+    off = body + f"[[{table}]]\ncenter = {centre}\nradius = 20.0\n"
+    with pytest.raises(SceneError, match=rf"{table}\[0\].center: .* does not reach the terrain"):
+        load_scene(scene_file(tmp_path, off))
