@@ -35,8 +35,8 @@ The nodes
 Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
     −450 m or above 8900 m) are never read as terrain. A window with more than half its nodes
-    missing is refused; smaller holes are filled by inverse-distance interpolation
-    (``rasterio.fill.fillnodata``); their number is kept in ``Terrain.filled_cells``, where
+    missing is refused; smaller holes are filled smoothly, by the harmonic surface across them
+    (:mod:`psoba.dem_fill`; past 250 000 cells GDAL's smoothed fill); their number is kept in ``Terrain.filled_cells``, where
     they are in ``Terrain.filled_mask`` (report.json: :func:`psoba.dem_grid.filled_nodata`).
 
 Heights
@@ -60,6 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .dem_fill import harmonic_fill
 from .dem_formats import (
     BUILTIN_DEMS,
     FORMATS,
@@ -188,14 +189,17 @@ def load_dem(
                 f"(nodata{implausible_words(ds, label)}); choose a window over valid terrain, "
                 "fill the DEM's voids, or give its heights in metres (the band's scale and unit)"
             )
-        if n_missing:
-            filled = fillnodata(
-                np.where(missing, 0.0, heights).astype(np.float32),
-                mask=(~missing).astype(np.uint8),
-                max_search_distance=max(heights.shape),
-                smoothing_iterations=0,
-            ).astype(np.float64)
-            heights = np.where(missing, filled, heights)
+        if n_missing:  # smoothly: the harmonic surface across each hole (psoba.dem_fill)
+            smooth = harmonic_fill(np.where(missing, 0.0, heights), missing)
+            if smooth is None:  # too many cells to solve for: GDAL's fill, smoothed
+                filled = fillnodata(
+                    np.where(missing, 0.0, heights).astype(np.float32),
+                    mask=(~missing).astype(np.uint8),
+                    max_search_distance=max(heights.shape),
+                    smoothing_iterations=10,
+                ).astype(np.float64)
+                smooth = np.where(missing, filled, heights)
+            heights = smooth
         crs_text = crs.to_wkt() if crs is not None else ""
         notes = [n for n in (frame.note, height_units(ds, label)[2]) if n]
         if frame.geographic and factor == 1 and resampled:

@@ -385,3 +385,20 @@ def test_a_geographic_dem_keeps_its_frame_under_a_window_from_its_corner(tmp_pat
     p = np.array([[1000.0, 1000.0]])
     (a,), (b,) = local_to_lonlat(whole, p), local_to_lonlat(win, p)
     assert abs(a[0] - b[0]) * 90_000 < 3.0 and abs(a[1] - b[1]) * 111_000 < 0.1
+
+
+def test_a_hole_in_a_plane_is_filled_with_the_plane_without_a_seam(tmp_path):
+    # the inverse-distance fill left a step of metres where the two edges' values met
+    from psoba.dem_fill import harmonic_fill
+
+    yy, xx = np.mgrid[0:40, 0:50].astype(float)
+    plane_h = 300.0 + 0.3 * xx + 0.1 * yy
+    hole = np.zeros_like(plane_h, dtype=bool)
+    hole[10:17, 20:27] = True
+    hole[0:3, 45:50] = True  # at the border too
+    rough = np.where(hole, 0.0, plane_h)
+    np.testing.assert_allclose(harmonic_fill(rough, hole)[hole], plane_h[hole], atol=1e-9)
+    holes = [(r, c) for r in range(10, 17) for c in range(20, 27)]
+    ter = load_dem(str(projected_plane_tif(tmp_path, nodata_cells=holes)))
+    pts = np.random.default_rng(5).uniform([0, 0], [ter.width_m, ter.depth_m], size=(300, 2))
+    np.testing.assert_allclose(ter.height(pts), plane(pts[:, 0], pts[:, 1]), atol=1e-3)
