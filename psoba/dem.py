@@ -36,8 +36,8 @@ Nodata
     Cells the file declares as nodata, NaN cells, and values no terrain on Earth has (below
     −450 m or above 8900 m) are never read as terrain. A window with more than half its nodes
     missing is refused; smaller holes are filled smoothly, by the harmonic surface across them
-    (:mod:`psoba.dem_fill`; past 250 000 cells GDAL's smoothed fill); their number is kept in ``Terrain.filled_cells``, where
-    they are in ``Terrain.filled_mask`` (report.json: :func:`psoba.dem_grid.filled_nodata`).
+    (:mod:`psoba.dem_fill`; past 250 000 cells GDAL's smoothed fill); their number is kept in
+    ``Terrain.filled_cells``, where they are in ``Terrain.filled_mask`` (report.json: :func:`psoba.dem_grid.filled_nodata`).
 
 Heights
     In metres: the band's scale and offset applied, feet converted, other units refused
