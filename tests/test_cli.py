@@ -398,3 +398,15 @@ def test_a_plan_over_its_manoeuvre_limits_is_not_called_plainly_feasible():
     assert "max turn 127.7°, max pitch 32.6°, feasible: m" in plan_summary(
         SimpleNamespace(**{**vars(p), "manoeuvre_ok": True})
     )
+
+
+def test_the_summary_states_the_air_against_the_standard_atmosphere(write_scene):
+    # a default 15 °C on a 4400 m plateau is ISA+29 K: it drives the barometer and the pack
+    from psoba.scene import load_scene
+    from validation.cli_text import air_text, air_warning
+
+    low = load_scene(write_scene())
+    assert "ISA+" in air_text(low) or "ISA-" in air_text(low)
+    high = load_scene(write_scene(replace={"base = 50.0": "base = 4400.0"}, name="high.toml"))
+    assert "ISA+" in air_text(high) and "barometer reads climbs 9 % short" in air_warning(high)
+    assert air_warning(low) == ""

@@ -96,6 +96,8 @@ def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str
         f"weather    {describe_wind(scene.wind)}"
         if wind is None
         else f"weather    {describe_wind(wind)} (from --wind; the scene's: {describe_wind(scene.wind)})",
+        f"air        {air_text(scene)}",
+        f"warning    {hot}" if (hot := air_warning(scene)) else None,
         f"warning    {w20}" if w20 else None,
         f"warning    {thin}" if thin else None,
         f"sensors    {describe_sensors(scene, sensors)}" if sensors is not None else None,
@@ -105,6 +107,39 @@ def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str
         f"{line.in_threats_m:.1f} m inside threat radii",
     ]
     return "\n".join(r for r in rows if r is not None)
+
+
+AIR_WARN_K = 10.0  # an offset from the standard atmosphere worth a warning
+
+
+def _isa_offset(scene) -> tuple[float, float, float]:
+    """(the take-off air °C, the ISA's there °C, the offset K)."""
+    from flightsim.atmosphere import standard_temperature_k
+
+    m = scene.mission
+    isa = standard_temperature_k(m.start_m[2] - m.start_agl_m) - 273.15
+    t = scene.weather.temperature_c
+    return t, isa, t - isa
+
+
+def air_text(scene) -> str:
+    """``15 °C at the take-off point (ISA there 13.0 °C: ISA+2.0 K)``."""
+    t, isa, d = _isa_offset(scene)
+    return f"{t:g} °C at the take-off point (the standard atmosphere there {isa:.1f} °C: ISA{d:+.1f} K)"
+
+
+def air_warning(scene) -> str:
+    """A warning where the take-off air is far from the standard atmosphere's (a default 15 °C
+    on a high plateau), which drives the barometer's scale error and the pack's temperature."""
+    t, _, d = _isa_offset(scene)
+    if abs(d) < AIR_WARN_K:
+        return ""
+    return (
+        f"the air at the take-off point, {t:g} °C, is ISA{d:+.0f} K there: the barometer reads "
+        f"climbs {100 * abs(d) / (288.15 + d):.0f} % {'short' if d > 0 else 'long'} and the "
+        "pack runs at that temperature; give the day's air in [weather] temperature_c "
+        "(15 °C unless given)"
+    )
 
 
 def _raised(t, p, ground: float) -> str:
