@@ -428,3 +428,19 @@ def test_a_gate_without_a_value_says_why():
     assert "ideal sensors" in missing_reason(flown, "flight.navigation.max_horizontal_error_m")
     assert "no obstacles" in missing_reason(flown, "flight.min_obstacle_clearance_m")
     assert "did not measure" in missing_reason(flown, "flight.max_yaw_rate_dps")
+
+
+def test_a_min_and_a_max_gate_of_one_value_have_their_own_ids():
+    import pathlib
+    import tempfile
+
+    from validation.gates import evaluate_gates, load_gates
+
+    with tempfile.TemporaryDirectory() as d:
+        g = pathlib.Path(d) / "g.toml"
+        g.write_text(
+            '[gates]\n"plan.length_m" = { min = 157.3, max = 157.3 }\n"plan.cost" = { min = -1 }\n'
+        )
+        results = evaluate_gates({"plan": {"length_m": 157.3, "cost": 0.3}}, load_gates(g))
+    ids = [r.id for r in results]
+    assert len(set(ids)) == len(ids) == 3 and "gate_plan_cost_ge_minus_1" in ids, ids

@@ -95,7 +95,11 @@ FLOWN_OBSTACLE_CHECKS = (
 
 
 def _slug(name: str) -> str:
-    return re.sub(r"[^0-9a-z]+", "_", name.lower()).strip("_")
+    """An id from a name: "gate plan.length_m ≥ -1.5" → "gate_plan_length_m_ge_minus_1_5" (the
+    bound's side and sign kept, so that a min and a max gate of one value differ)."""
+    words = name.lower().replace("≥", " ge ").replace("≤", " le ")
+    words = re.sub(r"(?<![0-9a-z])[-−](?=[0-9.])", " minus ", words)
+    return re.sub(r"[^0-9a-z]+", "_", words).strip("_")
 
 
 @dataclass(frozen=True)
