@@ -129,3 +129,14 @@ def test_a_goal_held_too_low_over_a_slope_is_refused(write_scene, tmp_path, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "the goal is 0.31 m above the ground" in err[0], err
     assert "end on the ground" in err[0] and not (tmp_path / "o").exists()
+
+
+def test_junit_onto_a_file_the_run_removes_is_refused(tmp_path, capsys):
+    # --no-recording removes an old <scene>.rrd in --out: a JUnit file there was written, then removed
+    out = tmp_path / "o"
+    argv = ["--scene", "paper", "--pop", "6", "--iterations", "2", "--replan", "0", "--quiet"]
+    argv += ["--no-recording", "--out", str(out), "--junit", str(out / "paper.rrd")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--junit" in err[0] and "paper.rrd" in err[0], err
+    assert not out.exists()

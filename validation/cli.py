@@ -141,7 +141,8 @@ def check_outputs(args, scene_name: str, out: Path, inputs: dict | None = None) 
     if args.junit:
         if what := read.get(Path(args.junit).resolve()):
             raise InputError(f"--junit {args.junit} would overwrite {what}; give another file")
-        check_output_file(Path(args.junit), "--junit", {out / n: f"its {n}" for n in names})
+        every = planned_outputs(out, scene_name, True, True)[0]  # also those a run removes
+        check_output_file(Path(args.junit), "--junit", {out / n: f"its {n}" for n in every})
 
 
 def _part(path: Path) -> Path:
