@@ -246,3 +246,15 @@ def test_out_onto_a_compared_runs_own_recording_is_refused(runs, tmp_path, capsy
     assert code == 2 and out == "" and err.count("\n") == 1 and "Traceback" not in err, err
     assert "would overwrite a file of run A's folder" in err
     assert own.read_bytes() == b"run A's recording"
+
+
+def test_a_metric_b_holds_as_text_fails_its_tolerance(runs, tmp_path, capsys):
+    # once "differs", its tolerance skipped and exit 0 (--baseline refuses such a report)
+    b = tmp_path / "b"
+    shutil.copytree(runs["s1"], b)
+    doc = json.loads((b / "report.json").read_text())
+    doc["flight"]["max_tilt_deg"] = str(doc["flight"]["max_tilt_deg"])
+    (b / "report.json").write_text(json.dumps(doc))
+    code, out, _ = compare([runs["s1"], b, "--no-recording"], capsys)
+    (row,) = [r for r in out.splitlines() if r.strip().startswith("flight.max_tilt_deg")]
+    assert code == 1 and "WORSE" in row, out

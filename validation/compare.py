@@ -201,11 +201,14 @@ def run_rows(A: Side, B: Side, tolerances) -> list[Row]:
         va, vb = ma.get(n), mb.get(n)
         if va is None and vb is None:
             continue
+        tol = tolerances.get(n)
         if any(isinstance(v, list | str) for v in (va, vb)):  # texts and lists: when they differ
-            if not _same(va, vb):
+            if tol is not None and value_of(va) is not None:  # a number A has and B does not
+                rows.append(judge(Row(n, va, vb), tol))
+            elif not _same(va, vb):
                 rows.append(Row(n, va, vb, "differs"))
             continue
-        rows.append(judge(Row(n, va, vb), tolerances.get(n)))
+        rows.append(judge(Row(n, va, vb), tol))
     va, vb = A.doc.get("verdict"), B.doc.get("verdict")
     bad = va == "flyable" and vb != "flyable"
     rows.append(Row("verdict", va, vb, "WORSE" if bad else ("ok" if va == vb else "better"), bad))
