@@ -72,11 +72,20 @@ _process: list[bool] = []  # the command is the process's (run_command): exiting
 
 def run_command(main: Callable[[], int]) -> NoReturn:
     """Exit the process with ``main()``'s status. A command stopped by a signal exits 128 + its
-    number: once the command has handled a first signal, any that follow, until the process
-    has exited, are ignored (not the system's default action, which would kill it on the way
+    number: once the command has handled a first signal, or has ended, any that follow, until the
+    process has exited, are ignored (not the system's default action, which would kill it on the way
     out, nor Python's, whose ``KeyboardInterrupt`` would be a traceback)."""
     _process.append(True)
-    sys.exit(main())
+    try:
+        code = main()
+    except KeyboardInterrupt as exc:  # a first signal in the instant the command was leaving
+        with contextlib.suppress(Exception):
+            print(
+                f"validate: {interrupt_words(exc)} as it exited; what it wrote stands",
+                file=sys.stderr,
+            )
+        code = interrupt_status(exc)
+    sys.exit(code)
 
 
 def note_signal(signum: int) -> bool:
@@ -121,7 +130,10 @@ def signals_raise() -> Iterator[None]:
             signal.signal(s, handler)
         yield
     finally:
-        stopping = _process and len(_raising) == 1 and _received  # the process exits now
+        # the process's command is over and the process exits now: a signal from here on,
+        # after its outputs and status are settled, is ignored (the default's traceback or
+        # silent death would say nothing of a run that completed)
+        stopping = _process and len(_raising) == 1
         for s, old in previous.items():
             signal.signal(
                 s, signal.SIG_IGN if stopping else old if old is not None else signal.SIG_DFL
