@@ -2,7 +2,8 @@
 table ``validation.gates`` and ``validation.campaign.gates`` read.
 
 ``EITHER`` marks a metric with no better side: against a baseline, a change either way beyond
-the tolerance fails: a flight's duration (a shorter flight may be one that ended early, a
+the tolerance fails: a filter's mean NEES (consistent near the state's dimension), the
+pack's temperature at landing (too cold or too hot), a flight's duration (a shorter flight may be one that ended early, a
 crash or a cut; a longer one a slower flight) and the iteration of the optimiser's last
 improvement (an earlier one may be a search that stalled, a later one one that kept improving
 within the same budget).
@@ -51,6 +52,9 @@ DIRECTIONS: dict[str, str] = {
     "*.rms_velocity_error_mps": LOWER,
     "*.max_attitude_error_deg": LOWER,
     "*.nees_in_bounds_frac": HIGHER,
+    "*.nees_mean": EITHER,  # near the state's dimension is consistent: off either way is not
+    "*.battery_temperature_c": EITHER,  # a pack too cold or too hot
+    "*.violation": LOWER,
     "*.failure_rate": LOWER,
     "*.feasible_rate": HIGHER,
     "*.feasible_before_repair_rate": HIGHER,  # the optimiser's own, before the repair

@@ -8,7 +8,7 @@ errors:
     max_tilt_deg = 30.0
     max_cross_track_m = 2.0
 
-    [gates]                        # bounds on any numeric report metric, by its dotted name
+    [gates]                        # bounds on a report metric (REPORT_METRICS), by its dotted name
     "plan.length_m" = { max = 4500.0 }
     "flight.min_terrain_clearance_m" = { min = 12.0 }
     "robustness.flyable_probability" = { min = 0.9 }          # with validate --dispersions N
@@ -64,6 +64,9 @@ REPORT_METRICS: tuple[str, ...] = (
     "plan.cost_terms.altitude",
     "plan.cost_terms.collision",
     "plan.cost_terms.manoeuvre",
+    "plan.violation",
+    "plan.repair_nfev",
+    "plan.repair_time_s",
     "flight.duration_s",
     "flight.min_terrain_clearance_m",
     "flight.min_obstacle_clearance_m",
@@ -83,6 +86,7 @@ REPORT_METRICS: tuple[str, ...] = (
     "flight.energy_used_Wh",
     "flight.battery_remaining_frac",
     "flight.min_battery_voltage_V",
+    "flight.battery_temperature_c",
     "flight.wall_time_s",
     "flight.real_time_factor",
     "flight.navigation.rms_position_error_m",
@@ -91,6 +95,7 @@ REPORT_METRICS: tuple[str, ...] = (
     "flight.navigation.rms_velocity_error_mps",
     "flight.navigation.max_attitude_error_deg",
     "flight.navigation.nees_in_bounds_frac",
+    "flight.navigation.nees_mean",
 )
 # with --dispersions: the flyable probability and the percentiles of the flight metrics
 # ("robustness.p99.min_terrain_clearance_m": the clearance 99 % of the dispersed flights keep)
