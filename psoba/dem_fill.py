@@ -5,14 +5,18 @@ GDAL's inverse-distance fill (``rasterio.fill.fillnodata``) leaves a seam where 
 taken from opposite edges of a hole meet: on a smooth slope a hole a few cells wide gets a step
 of metres within one cell, which reads as a steep face (a pad beside it refused for the slope,
 a planned climb that is not there). The harmonic fill is the smoothest surface that meets the
-hole's edges: it reproduces a plane exactly and has no seam; its extremes lie on the edges, so it
-adds no peak or pit the DEM does not hold. Solved on the hole's cells alone (a 5-point Laplacian;
-at the grid's border the surface extended linearly past it, at a corner a plane's rule), by a
-sparse direct solve, for up to ``DIRECT_MAX`` hole cells (0.8 s for 90 000 on this project's
-machine); beyond, GDAL's fill with its 3 × 3 smoothing passes stands.
+hole's edges: no seam, a plane reproduced exactly inside the grid, and its values within those
+of the cells around the hole (the maximum principle), so it adds no peak or pit the DEM does not
+hold. Solved on the hole's cells alone: a 5-point Laplacian, at the grid's border no neighbour
+beyond (zero slope across the border: a hole on the border is level across it, not a plane), by
+a sparse direct solve, for up to ``DIRECT_MAX`` hole cells (0.8 s for 90 000 on this project's
+machine). Beyond that, or should the result not be finite and within the known cells' range,
+GDAL's fill with its 3 × 3 smoothing passes stands (the caller's).
 """
 
 from __future__ import annotations
+
+import warnings
 
 import numpy as np
 
@@ -21,59 +25,47 @@ DIRECT_MAX = 250_000  # hole cells solved directly (sparse LU); beyond, GDAL's s
 
 def harmonic_fill(heights: np.ndarray, missing: np.ndarray) -> np.ndarray | None:
     """``heights`` (ny, nx) with its ``missing`` cells replaced by the harmonic surface across
-    them; None for more than ``DIRECT_MAX`` of them (the caller's fill stands)."""
+    them; None for more than ``DIRECT_MAX`` of them, or for a result that is not finite within
+    the known cells' range (the caller's fill stands)."""
     from scipy.sparse import coo_matrix
     from scipy.sparse.linalg import spsolve
 
     h = np.array(heights, dtype=np.float64)
     miss = np.asarray(missing, dtype=bool)
     n = int(miss.sum())
-    if n == 0 or n > DIRECT_MAX:
-        return h if n == 0 else None
+    if n == 0:
+        return h
+    if n > DIRECT_MAX or n == miss.size:
+        return None
     ny, nx = h.shape
     index = np.full(h.shape, -1, dtype=np.int64)
     index[miss] = np.arange(n)
     r, c = np.nonzero(miss)
-    rows, cols, vals = [], [], []
+    rows, cols, vals = [np.arange(n)], [np.arange(n)], []
     rhs = np.zeros(n)
     diag = np.zeros(n)
-    inside = {}
-    for d in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-        rr, cc = r + d[0], c + d[1]
-        inside[d] = (rr >= 0) & (rr < ny) & (cc >= 0) & (cc < nx)
-    # along an axis with a neighbour on both sides, its second difference; at the grid's border
-    # that axis is left out (the surface extended linearly past it, so a plane stays a plane);
-    # where neither axis has both (a corner), a plane's rule from its three inward neighbours
-    axes = {0: ((1, 0), (-1, 0)), 1: ((0, 1), (0, -1))}
-    both = {a: inside[p] & inside[q] for a, (p, q) in axes.items()}
-    corner = ~(both[0] | both[1])
-
-    def term(k, rr, cc, w):  # w·x[rr, cc] in the rows k: a matrix entry or a known value
-        nb = index[rr, cc]
+    for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+        rr, cc = r + dr, c + dc
+        k = np.flatnonzero((rr >= 0) & (rr < ny) & (cc >= 0) & (cc < nx))
+        diag[k] += 1.0
+        nb = index[rr[k], cc[k]]
         unknown = nb >= 0
         rows.append(k[unknown])
         cols.append(nb[unknown])
-        vals.append(np.full(int(unknown.sum()), float(w)))
-        known = ~unknown
-        np.add.at(rhs, k[known], -w * h[rr[known], cc[known]])
-
-    for d, ok in inside.items():
-        k = np.flatnonzero(ok & both[0 if d[0] else 1])
-        diag[k] += 1.0
-        term(k, r[k] + d[0], c[k] + d[1], -1.0)
-    # corners: x = x(+a) + x(+b) − x(+a+b), a and b inward along each axis (a plane's own rule)
-    down = np.where(inside[(1, 0)], 1, -1)
-    right = np.where(inside[(0, 1)], 1, -1)
-    k = np.flatnonzero(corner)
-    diag[k] += 1.0
-    term(k, r[k] + down[k], c[k], -1.0)
-    term(k, r[k], c[k] + right[k], -1.0)
-    term(k, r[k] + down[k], c[k] + right[k], 1.0)
-    rows.append(np.arange(n))
-    cols.append(np.arange(n))
-    vals.append(diag)
+        vals.append(np.full(int(unknown.sum()), -1.0))
+        known = k[~unknown]
+        np.add.at(rhs, known, h[rr[known], cc[known]])
+    vals.insert(0, diag)
     a = coo_matrix(
         (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
-    ).tocsr()
-    h[miss] = spsolve(a.tocsc(), rhs)
+    ).tocsc()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a singular system is caught below, not printed
+        x = spsolve(a, rhs)
+    known = h[~miss]
+    lo, hi = float(known.min()), float(known.max())
+    span = 1e-6 * max(1.0, hi - lo)
+    if not (np.all(np.isfinite(x)) and x.min() >= lo - span and x.max() <= hi + span):
+        return None
+    h[miss] = x
     return h

@@ -387,6 +387,23 @@ def test_a_geographic_dem_keeps_its_frame_under_a_window_from_its_corner(tmp_pat
     assert abs(a[0] - b[0]) * 90_000 < 3.0 and abs(a[1] - b[1]) * 111_000 < 0.1
 
 
+def test_holes_on_the_border_and_in_corners_fill_within_their_surroundings():
+    # a corner triangle once filled to -1.4e9 m, an edge column to NaN
+    from psoba.dem_fill import harmonic_fill
+
+    yy, xx = np.mgrid[0:30, 0:40].astype(float)
+    plane_h = 300.0 + 2.0 * xx + 1.0 * yy
+    for hole in (xx + yy < 8, xx == 0, (xx < 2) & (yy < 2) & ~((xx == 1) & (yy == 1))):
+        filled = harmonic_fill(np.where(hole, 0.0, plane_h), hole)
+        assert filled is not None and np.all(np.isfinite(filled))
+        assert (
+            plane_h[~hole].min() <= filled[hole].min()
+            and filled[hole].max() <= plane_h[~hole].max()
+        )
+    everything = np.ones_like(plane_h, dtype=bool)
+    assert harmonic_fill(plane_h, everything) is None
+
+
 def test_a_hole_in_a_plane_is_filled_with_the_plane_without_a_seam(tmp_path):
     # the inverse-distance fill left a step of metres where the two edges' values met
     from psoba.dem_fill import harmonic_fill
@@ -397,7 +414,14 @@ def test_a_hole_in_a_plane_is_filled_with_the_plane_without_a_seam(tmp_path):
     hole[10:17, 20:27] = True
     hole[0:3, 45:50] = True  # at the border too
     rough = np.where(hole, 0.0, plane_h)
-    np.testing.assert_allclose(harmonic_fill(rough, hole)[hole], plane_h[hole], atol=1e-9)
+    inner = hole.copy()
+    inner[0:3, 45:50] = False
+    filled = harmonic_fill(rough, hole)
+    np.testing.assert_allclose(filled[inner], plane_h[inner], atol=1e-9)  # a plane stays one
+    # on the border, level across it: within the heights around the hole, no step
+    edge = filled[0:4, 44:50]
+    assert plane_h[0:4, 44:50].min() <= edge.min() and edge.max() <= plane_h[0:4, 44:50].max()
+    assert np.abs(np.diff(filled[0:4, 44:50], axis=1)).max() < 2 * 0.3  # the plane rises 0.3 a cell
     holes = [(r, c) for r in range(10, 17) for c in range(20, 27)]
     ter = load_dem(str(projected_plane_tif(tmp_path, nodata_cells=holes)))
     pts = np.random.default_rng(5).uniform([0, 0], [ter.width_m, ter.depth_m], size=(300, 2))

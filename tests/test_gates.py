@@ -248,6 +248,7 @@ def test_bad_campaign_gates_files(tmp_path, capsys, content, fragment):
     [
         ('[campaign]\n"pso.mean_cost" = { max = 1 }\n', [], "pso is not among this campaign's"),
         ('[campaign]\n"*.flyable_rate" = { min = 0.9 }\n', ["--no-fly"], "only plans (--no-fly)"),
+        ('[campaign]\n"*.mean_max_tilt_deg" = { max = 30 }\n', ["--no-fly"], "only plans (--no-fly)"),
         ('[campaign]\n"psoba.flyable_probability" = { min = 0.9 }\n', [], "give --dispersions"),
         ('[baseline]\n"*.mean_cost" = { rel = 0.05 }\n', [], "no --baseline campaign"),
     ],
@@ -261,6 +262,14 @@ def test_a_campaign_gate_it_cannot_measure_is_refused_before_its_runs(
     argv = ["campaign", "--scene", "paper", "--algorithms", "psoba,ba", *extra]
     _exit_2([*argv, "--out", str(tmp_path / "o"), "--gates", str(g)], capsys, fragment)
     assert not (tmp_path / "o").exists()
+
+
+def test_a_plan_only_campaign_gates_its_planned_clearances():
+    # a plan-only campaign measures the least clearances on its planned curves
+    from validation.campaign.gates import FLOWN
+
+    assert "mean_min_terrain_clearance_m" not in FLOWN
+    assert "mean_min_obstacle_clearance_m" not in FLOWN and "mean_max_tilt_deg" in FLOWN
 
 
 def test_baseline_tolerances_without_a_baseline_are_refused(tmp_path, capsys):

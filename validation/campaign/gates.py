@@ -180,8 +180,9 @@ def load_campaign_baseline(
 
 
 # the summary metrics only flights give (flyable_probability: only dispersed flights)
-FLOWN_ROW = ("flyable", "flyable_first", "attempts", "max_cross_track_m", "min_terrain_clearance_m",
-             "min_obstacle_clearance_m", "max_tilt_deg", "motor_saturation_frac", "flight_time_s")  # fmt: skip
+# (the least clearances are the planned curve's in a plan-only campaign: not among them)
+FLOWN_ROW = ("flyable", "flyable_first", "attempts", "max_cross_track_m", "max_tilt_deg",
+             "motor_saturation_frac", "flight_time_s")  # fmt: skip
 FLOWN = {"flyable_rate", "flyable_first_rate", "flyable_probability"} | {
     f"mean_{m}" for m in FLOWN_ROW
 }
