@@ -159,7 +159,7 @@ class Frame:
         if self.reprojected:
             self.crs = rasterio.crs.CRS.from_proj4(
                 f"+proj=tmerc +lat_0={lat_0:.10f} +lon_0={lon_c:.10f} +k=1 +x_0=0 +y_0=0 "
-                "+ellps=WGS84 +units=m +no_defs"
+                "+datum=WGS84 +units=m +no_defs"
             )
             n = 64
             t = np.linspace(0.0, 1.0, n)

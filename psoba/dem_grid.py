@@ -103,7 +103,7 @@ def geographic_frame(frame, ds, window, tolerance):
     if wgs84:
         crs = rasterio.crs.CRS.from_proj4(
             f"+proj=eqc +lat_ts={math.degrees(math.acos(rc)):.15g} +lat_0={lat0:.15g} "
-            f"+lon_0={lon0:.15g} +x_0=0 +y_0=0 +ellps=WGS84 +to_meter={_A / m:.17g} +no_defs"
+            f"+lon_0={lon0:.15g} +x_0=0 +y_0=0 +datum=WGS84 +to_meter={_A / m:.17g} +no_defs"
         )
     else:  # on the DEM's own datum, so that PROJ shifts it to WGS84 and back
         crs = rasterio.crs.CRS.from_wkt(

@@ -1,5 +1,6 @@
 """DEM loading: every format round-trips through a file the test writes; orientation; nodata."""
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -426,3 +427,23 @@ def test_a_hole_in_a_plane_is_filled_with_the_plane_without_a_seam(tmp_path):
     ter = load_dem(str(projected_plane_tif(tmp_path, nodata_cells=holes)))
     pts = np.random.default_rng(5).uniform([0, 0], [ter.width_m, ter.depth_m], size=(300, 2))
     np.testing.assert_allclose(ter.height(pts), plane(pts[:, 0], pts[:, 1]), atol=1e-3)
+
+
+@pytest.mark.parametrize("res", [1 / 1200, 0.05])  # on the equirectangular frame, and resampled
+def test_a_geographic_dem_frame_is_on_the_wgs84_datum(tmp_path, res):
+    # GIS files in a national grid (OSGB36) landed 89 m off on a WGS84 DEM: the frame had
+    # the WGS84 ellipsoid but no datum, so PROJ applied no datum shift into it
+    from rasterio.crs import CRS
+    from rasterio.warp import transform
+
+    lon0, lat0, n = -3.25, 55.90, 60
+    elev = np.full((n, n), 100.0, dtype=np.float32)
+    path = write_tif(
+        tmp_path / f"e{n}.tif", elev, from_origin(lon0, lat0 + n * res, res, res), "EPSG:4326"
+    )
+    ter = load_dem(str(path))
+    frame, wgs84, osgb = CRS.from_user_input(ter.crs), CRS.from_epsg(4326), CRS.from_epsg(27700)
+    e, nn = transform(wgs84, osgb, [-3.2], [55.95])
+    direct = transform(osgb, frame, e, nn)
+    via = transform(wgs84, frame, [-3.2], [55.95])
+    assert math.dist([v[0] for v in direct], [v[0] for v in via]) < 1.0

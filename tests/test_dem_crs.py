@@ -103,10 +103,11 @@ def test_a_geographic_dem_on_another_datum_is_shifted_to_wgs84(tmp_path, crs, co
 
 
 def test_a_wgs84_dem_keeps_its_frame(tmp_path):
-    """The frame of a WGS84 DEM is the equirectangular projection it always was."""
+    """The frame of a WGS84 DEM is the equirectangular projection it always was, on the WGS84
+    datum (not on a datum of its own with WGS84's ellipsoid, into which PROJ shifts nothing)."""
     ter = load_dem(datum_dem(tmp_path / "w.tif", "EPSG:4326", TOKYO))
     assert "+proj=eqc" in CRS.from_wkt(ter.crs).to_proj4()
-    assert "Unknown based on WGS 84 ellipsoid" in ter.crs
+    assert 'DATUM["WGS_1984"' in ter.crs and 'AUTHORITY["EPSG","6326"]' in ter.crs
 
 
 def test_longitudes_in_grads_are_refused(tmp_path):
