@@ -145,6 +145,10 @@ def range_min(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return out
 
 
+LAND_MPS = 0.7  # the descent within LAND_SLOW_M of a touchdown: PX4's MPC_LAND_SPEED default
+LAND_SLOW_M = 5.0  # PX4's MPC_LAND_ALT2 default: below it, the landing speed
+
+
 def caps(path: RoundedPath, u: np.ndarray, lim: SpeedLimits) -> tuple[np.ndarray, np.ndarray]:
     """Caps on du/dt (at the nodes) and d²u/dt² (per cell) from the curve's derivatives in u.
 
@@ -152,7 +156,7 @@ def caps(path: RoundedPath, u: np.ndarray, lim: SpeedLimits) -> tuple[np.ndarray
     along and across Q' is the tangential and the lateral part (where the curve doubles back on
     itself, Q' = 0, all of it counts as lateral, and the verification finds the rest).
     """
-    _, d1, d2, d3 = path(u, 3)
+    pos, d1, d2, d3 = path(u, 3)
     sig = np.linalg.norm(d1, axis=1)
     tan = d1 / np.maximum(sig, 1e-12)[:, None]
     along = np.einsum("ij,ij->i", tan, d2)
@@ -168,6 +172,9 @@ def caps(path: RoundedPath, u: np.ndarray, lim: SpeedLimits) -> tuple[np.ndarray
         v = np.minimum(v, np.sqrt(0.5 * lim.accel_mps2 / np.abs(along)))
         v = np.minimum(v, np.where(d1[:, 2] > 0, lim.climb_mps / d1[:, 2], np.inf))
         v = np.minimum(v, np.where(d1[:, 2] < 0, lim.descent_mps / -d1[:, 2], np.inf))
+        if lim.land_mps is not None:  # the last metres to a touchdown at the landing speed
+            low = (pos[:, 2] - pos[-1, 2] < LAND_SLOW_M) & (d1[:, 2] < 0)
+            v = np.minimum(v, np.where(low, lim.land_mps / -d1[:, 2], np.inf))
         v = np.minimum(v, lim.yaw_rate_rad_s / np.abs(turn))
         v = np.minimum(v, np.cbrt(lim.jerk_mps3 / np.linalg.norm(d3, axis=1)))
         v = np.maximum(v, 1e-6)

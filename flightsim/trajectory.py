@@ -30,14 +30,16 @@ import numpy as np
 from psoba.errors import InputError, require_numbers
 
 from .path import RoundedPath
-from .profile import VERTICAL_H, sampled_motion, time_path
+from .profile import LAND_MPS, LAND_SLOW_M, VERTICAL_H, sampled_motion, time_path  # noqa: F401
 
 CURVE_SPACING_M = 0.25  # the spacing of Reference.curve (cross-track), at most 20 000 points
 
 
 @dataclass(frozen=True)
 class SpeedLimits:
-    """Limits of the speed profile (m/s, m/s², m/s³, rad/s)."""
+    """Limits of the speed profile (m/s, m/s², m/s³, rad/s). ``land_mps``: for a path that ends
+    touching down, the descent within ``LAND_SLOW_M`` of its end's height (None: the path ends
+    in the air, or no such slowing)."""
 
     cruise_mps: float = 10.0
     climb_mps: float = 3.0
@@ -46,9 +48,11 @@ class SpeedLimits:
     lateral_accel_mps2: float = 3.0
     jerk_mps3: float = 4.0
     yaw_rate_rad_s: float = math.radians(60.0)
+    land_mps: float | None = None
 
     def __post_init__(self) -> None:
-        require_numbers(self, [f.name for f in fields(self)], positive=True, label="speed limit")
+        names = [f.name for f in fields(self) if f.name != "land_mps" or self.land_mps is not None]
+        require_numbers(self, names, positive=True, label="speed limit")
 
     @property
     def filter_s(self) -> float:

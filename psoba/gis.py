@@ -28,6 +28,7 @@ import numpy as np
 from .dem import local_to_lonlat, lonlat_to_local
 from .dem_grid import wgs84_radii
 from .errors import InputError, SceneError
+from .gis_notes import warn_not_polygons, warn_off_terrain
 from .polygons import Prism, PrismKind
 from .scene_ranges import scene_range
 from .terrain import Terrain
@@ -324,7 +325,8 @@ def read_prisms(
             f"[{y0:.0f}, {y1:.0f}] m; check its coordinate system or the DEM window"
         )
     if off:
-        _warn_off_terrain(label, polys, off, len(out))
+        warn_off_terrain(label, polys, off, len(out))
+    warn_not_polygons(label, wkbs, polys)
     return tuple(out)
 
 
@@ -366,29 +368,6 @@ def _densified(polys, crs, terrain: Terrain, tol_m: float = 0.05):
     return [
         (i, shapely.Polygon(closed(p.exterior), [closed(h) for h in p.interiors])) for i, p in polys
     ]
-
-
-def _warn_off_terrain(label: str, polys, off: dict, kept: int) -> None:
-    """One line on standard error naming the features (or multipolygon parts) left out because
-    they lie wholly off the terrain (``off``: feature index → (name, parts off)), and how many
-    features and polygons were kept."""
-    import sys
-
-    parts_of: dict[int, int] = {}
-    for i, _ in polys:
-        parts_of[i] = parts_of.get(i, 0) + 1
-    whole = [name for i, (name, n) in off.items() if n == parts_of[i]]
-    partly = [
-        f"{name} ({n} of its {parts_of[i]} parts)"
-        for i, (name, n) in off.items()
-        if n < parts_of[i]
-    ]
-    left = ", ".join(whole + partly)
-    print(
-        f"warning: {label}: left out, wholly off the terrain: {left}; kept {len(parts_of) - len(whole)} "
-        f"of its {len(parts_of)} polygon feature(s), as {kept} polygon(s)",
-        file=sys.stderr,
-    )
 
 
 # ------------------------------------------------------------------ scene-file entries

@@ -248,7 +248,11 @@ def test_bad_campaign_gates_files(tmp_path, capsys, content, fragment):
     [
         ('[campaign]\n"pso.mean_cost" = { max = 1 }\n', [], "pso is not among this campaign's"),
         ('[campaign]\n"*.flyable_rate" = { min = 0.9 }\n', ["--no-fly"], "only plans (--no-fly)"),
-        ('[campaign]\n"*.mean_max_tilt_deg" = { max = 30 }\n', ["--no-fly"], "only plans (--no-fly)"),
+        (
+            '[campaign]\n"*.mean_max_tilt_deg" = { max = 30 }\n',
+            ["--no-fly"],
+            "only plans (--no-fly)",
+        ),
         ('[campaign]\n"psoba.flyable_probability" = { min = 0.9 }\n', [], "give --dispersions"),
         ('[baseline]\n"*.mean_cost" = { rel = 0.05 }\n', [], "no --baseline campaign"),
     ],

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from flightsim.path import ROUND_TOLERANCE_M, RoundedPath
 from flightsim.trajectory import SpeedLimits, peaks, sampled_motion, timed_reference
 from flightsim.vehicle import Quadcopter
+from psoba.errors import InputError
 from psoba.planner import plan
 from psoba.scene import load_scene
 from validation.pipeline import flight_path
@@ -162,3 +163,17 @@ def test_starting_at_rebuilds_the_reference_from_where_the_vehicle_stands():
     np.testing.assert_allclose(flown.source, [[5.0, 5.0, 100.16], *leg[2:]])
     assert flown.limits is ref.limits and flown.pos[:, 2].min() >= 100.16 - 1e-9
     assert ref.starting_at(99.0) is ref  # already that high
+
+
+def test_a_landing_descends_its_last_metres_at_the_landing_speed():
+    # it came down at the 2 m/s descent, the touchdown crash limit itself
+    from flightsim.trajectory import LAND_MPS, LAND_SLOW_M
+
+    path = np.array([[0.0, 0.0, 30.0], [60.0, 0.0, 30.0], [60.0, 0.0, 0.0]])
+    for land, top in ((None, 2.0), (LAND_MPS, LAND_MPS)):
+        ref = timed_reference(path, SpeedLimits(cruise_mps=5.0, land_mps=land))
+        low = ref.pos[:, 2] < LAND_SLOW_M - 0.5
+        sink = -ref.vel[low, 2]
+        assert sink.max() == pytest.approx(top, abs=0.05), (land, sink.max())
+    with pytest.raises(InputError):
+        SpeedLimits(land_mps=-1.0)

@@ -34,7 +34,6 @@ import numpy as np
 
 from psoba.dem import local_to_lonlat, lonlat_to_local
 from psoba.gis import georeferenced
-from psoba.scene_ranges import ON_GROUND_M
 
 from .exports_geometry import (
     crosses_antimeridian,
@@ -44,7 +43,7 @@ from .exports_geometry import (
     split_line,
     split_rings,
 )
-from .pipeline import Outcome
+from .pipeline import Outcome, lands_on_ground
 
 EXPORTS = ("mission.plan", "plan.kml", "flight.kml", "plan.geojson", "flight.geojson")
 # QGroundControl and MAVLink constants (MAV_CMD, MAV_FRAME, MAV_AUTOPILOT, MAV_TYPE)
@@ -162,7 +161,7 @@ def lands(scene) -> bool:
     ``ON_GROUND_M`` above it) under its landing point, as the simulator flies it. A goal in the
     air is held, also one under the minimum clearance, which the flight descends to and holds."""
     m = scene.mission
-    return tuple(m.landing_m) != tuple(m.goal_m) and m.goal_agl_m < ON_GROUND_M
+    return tuple(m.landing_m) != tuple(m.goal_m) and lands_on_ground(scene)
 
 
 def mission_end(scene) -> str:

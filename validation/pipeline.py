@@ -42,7 +42,7 @@ from __future__ import annotations
 import math
 import platform
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -52,13 +52,14 @@ import numpy as np
 from flightsim.parts import default_controller, make_vehicle, scene_loadout
 from flightsim.sensors import SensorProfile, sensor_profile
 from flightsim.sim import ExitStatus, FlightConfig, FlightLog, fly
-from flightsim.trajectory import Reference, SpeedLimits, timed_reference
+from flightsim.trajectory import LAND_MPS, Reference, SpeedLimits, timed_reference
 from flightsim.vehicles import Loadout
 from psoba.dem_grid import filled_nodata
 from psoba.errors import InputError
 from psoba.gis import grid_convergence_deg
 from psoba.planner import Plan, PlanParams, plan
 from psoba.scene import BUILTIN_SCENES, MAX_FLIGHT_S, Scene, Wind, builtin_scene_path
+from psoba.scene_ranges import ON_GROUND_M
 
 from .checks import (
     FLOWN_OBSTACLE_CHECKS,
@@ -119,6 +120,13 @@ def scene_sensors(scene: Scene, name: str | None = None) -> SensorProfile:
         return sensor_profile(own)
     except InputError as exc:
         raise InputError(f"{scene.path or scene.name}: sensors.profile: {exc}") from None
+
+
+def lands_on_ground(scene: Scene) -> bool:
+    """Whether the flight ends touching down: a goal on the ground (less than ``ON_GROUND_M``
+    above it), whose last metres its reference descends at the landing speed
+    (``flightsim.trajectory.LAND_MPS``)."""
+    return scene.mission.goal_agl_m < ON_GROUND_M
 
 
 def flight_path(scene: Scene, p: Plan) -> np.ndarray:
@@ -214,6 +222,8 @@ def judge(
     if p.feasible:
         t = time.perf_counter()
         speed = speed or SpeedLimits(cruise_mps=scene.mission.cruise_speed_mps)
+        if lands_on_ground(scene) and speed.land_mps is None:  # slowed to its touchdown
+            speed = replace(speed, land_mps=LAND_MPS)
         ref = flight_reference(flight_path(scene, p), speed)
         craft = make_vehicle(scene, load=load)
         check_ends_clear(scene, craft.footprint)  # InputError: neither on the ground nor clear
