@@ -72,3 +72,19 @@ def test_no_warning_when_everything_is_on_the_terrain(tmp_path, capsys):
     (tmp_path / "a.geojson").write_text(json.dumps(doc))
     assert len(read_prisms(tmp_path / "a.geojson", t, "building")) == 1
     assert capsys.readouterr().err == ""
+
+
+def test_features_holding_no_polygon_are_named_in_one_warning(tmp_path, capsys):
+    # a helipad as a point, a null geometry: once dropped without a word
+    t = utm_terrain(tmp_path / "flat.tif")
+    ((lon, lat),) = local_to_lonlat(t, np.array([[200.0, 200.0]])).tolist()
+    feats = [
+        {"type": "Feature", "properties": {"name": "zone"}, "geometry": {"type": "Polygon", "coordinates": [ring(t, 100, 100, 50)]}},
+        {"type": "Feature", "properties": {"name": "helipad"}, "geometry": {"type": "Point", "coordinates": [lon, lat]}},
+        {"type": "Feature", "properties": {"name": "broken"}, "geometry": None},
+    ]  # fmt: skip
+    path = tmp_path / "z.geojson"
+    path.write_text(json.dumps({"type": "FeatureCollection", "features": feats}))
+    assert len(read_prisms(path, t, "no_fly")) == 1
+    (line,) = [v for v in capsys.readouterr().err.splitlines() if v.startswith("warning")]
+    assert "left out 2 feature(s) holding no polygon (feature 1, 2: 1 with no geometry" in line
