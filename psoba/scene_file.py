@@ -64,6 +64,7 @@ class _Reader:
         return SceneError(f"{self.file}: {loc}: {problem}; {fix}")
 
     def has(self, key: str) -> bool:
+        self.used.add(key)  # a key asked after is a known one (an unknown key's hint lists it)
         return key in self.table
 
     def get(self, key: str, default: Any = ...) -> Any:

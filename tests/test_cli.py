@@ -410,3 +410,15 @@ def test_the_summary_states_the_air_against_the_standard_atmosphere(write_scene)
     high = load_scene(write_scene(replace={"base = 50.0": "base = 4400.0"}, name="high.toml"))
     assert "ISA+" in air_text(high) and "barometer reads climbs 9 % short" in air_warning(high)
     assert air_warning(low) == ""
+
+
+def test_describe_refuses_what_a_run_refuses_before_planning(write_scene, tmp_path, capsys):
+    # a pack at or below the landing reserve passed --describe and was refused by the run
+    from conftest import BASE_SCENE
+
+    scene = write_scene(BASE_SCENE + "[vehicle]\nbattery_soc = 0.2\n")
+    assert main(["--scene", str(scene), "--describe"]) == 2
+    assert "landing reserve" in capsys.readouterr().err
+    gates = tmp_path / "g.toml"
+    gates.write_text("[limits]\nmin_battery_reserve_frac = 0.1\n")  # as the run would fly it
+    assert main(["--scene", str(scene), "--describe", "--gates", str(gates)]) == 0

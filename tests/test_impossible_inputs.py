@@ -183,7 +183,7 @@ def test_a_drained_pack_is_named_as_the_energy_limit():
 
     words = energy_limit(_drained_log(), 0.25)
     # 10 Wh for 10 % of the pack; 5 % above the reserve at take-off: 5 Wh
-    assert "used 10.0 Wh (10% of the pack)" in words
+    assert "used 10.0 Wh (10% of the pack's charge)" in words
     assert "≈ 5.0 Wh above the 25% landing reserve" in words and "charge of 30%" in words
     empty = energy_limit(_drained_log("BATTERY_EMPTY"), 0.25)
     assert "ran the pack empty in the air after 10.0 Wh" in empty

@@ -277,6 +277,16 @@ def _command(argv: list[str]) -> int:
         load = scene_loadout(scene, args.vehicle)  # unknown, or payload over its MTOW: refused
         check_loads(load.spec.name)
         if args.describe:  # what the run would fly: the scene, --wind, --sensors, --vehicle
+            from .checks import FlyLimits
+            from .preflight import require_flight
+
+            # what a run refuses before planning, refused here too (with its gates file's limits)
+            own = FlyLimits.for_vehicle(load.spec)
+            if args.gates:
+                from .gates import load_gates
+
+                own = load_gates(args.gates).fly_limits(own)
+            require_flight(scene, load, own)
             if not args.quiet:
                 print(scene_summary(scene, wind, sensors, load))
             return EXIT_OK

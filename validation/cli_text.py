@@ -137,8 +137,8 @@ def air_warning(scene) -> str:
     return (
         f"the air at the take-off point, {t:g} °C, is ISA{d:+.0f} K there: the barometer reads "
         f"climbs {100 * abs(d) / (288.15 + d):.0f} % {'short' if d > 0 else 'long'} and the "
-        "pack runs at that temperature; give the day's air in [weather] temperature_c "
-        "(15 °C unless given)"
+        "pack is cooled by that air; if it is not the day's, give the day's in [weather] "
+        "temperature_c (15 °C when not given)"
     )
 
 

@@ -384,7 +384,7 @@ def energy_limit(log: FlightLog, reserve: float) -> str:
         "ran the pack empty in the air after" if log.status is ExitStatus.BATTERY_EMPTY else "used"
     )
     return (
-        f"the flight {empty} {used:.1f} Wh ({drawn:.0%} of the pack), against {have} above the "
+        f"the flight {empty} {used:.1f} Wh ({drawn:.0%} of the pack's charge), against {have} above the "
         f"{reserve:.0%} landing reserve at its take-off charge of {start:.0%}"
     )
 
