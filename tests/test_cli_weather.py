@@ -70,3 +70,12 @@ def test_calm_with_any_wind_is_refused(other):
         with pytest.raises(cli.UsageError, match=f"--wind calm given with --wind {other}"):
             parse_wind(specs)
     assert parse_wind(["calm", "calm"]) == parse_wind(["calm"])
+
+
+def test_a_gust_with_a_vertical_part_says_so():
+    # "gust 5 m/s from the southwest" for a gust 4.6 m/s across and 1.9 m/s up
+    from validation.weather_text import describe_wind
+
+    words = describe_wind(parse_wind(["gust=20,5,3,4,2,1,3"]))
+    assert "gust 5 m/s (4.6 m/s from the southwest, 1.9 m/s upward) at 20 s" in words
+    assert "gust 5 m/s from the southwest at 20 s" in describe_wind(parse_wind(["gust=20,5,3,4"]))

@@ -122,6 +122,20 @@ def _moving(east: float, north: float, up: float) -> str:
     return "upward" if up > 0 else "downward"
 
 
+def _gust(g) -> str:
+    """``5 m/s from the southwest`` or, with a vertical part, ``5 m/s (4.6 m/s from the
+    southwest, 1.9 m/s upward)``."""
+    e, n, u = g.direction
+    norm = math.sqrt(e * e + n * n + u * u)
+    h, v = g.magnitude_mps * math.hypot(e, n) / norm, g.magnitude_mps * u / norm
+    if round(h, 1) and round(v, 1):
+        way = "upward" if v > 0 else "downward"
+        return (
+            f"{_n(g.magnitude_mps)} m/s ({_n(h)} m/s {_moving(e, n, 0.0)}, {_n(abs(v))} m/s {way})"
+        )
+    return f"{_n(g.magnitude_mps)} m/s {_moving(e, n, u)}"
+
+
 def describe_wind(wind, height_agl_m: float | None = None, ended_s: float | None = None) -> str:
     """The weather in words: ``12 m/s from the west, moderate turbulence (W20 15.4 m/s at 20 ft,
     σ_w 1.5 m/s; Milspec 4 only turns it on), gust 6 m/s from the north at 60 s``, or ``calm``;
@@ -144,7 +158,7 @@ def describe_wind(wind, height_agl_m: float | None = None, ended_s: float | None
         )
     for g, met in zip(wind.gusts, gusts_met(wind, ended_s), strict=True):
         parts.append(
-            f"gust {_n(g.magnitude_mps)} m/s {_moving(*g.direction)} at {_n(g.start_s)} s"
+            f"gust {_gust(g)} at {_n(g.start_s)} s"
             + (
                 ""
                 if ended_s is None
@@ -196,9 +210,7 @@ def weather_phrase(wind) -> str:
             f"{_turbulence_words(fig)} (W20 {_n(fig['w20_mps'])} m/s at 20 ft, {_sigmas(fig)})"
         )
     for g in wind.gusts:
-        parts.append(
-            f"a {_n(g.magnitude_mps)} m/s gust {_moving(*g.direction)} at {_n(g.start_s)} s"
-        )
+        parts.append(f"a gust of {_gust(g)} at {_n(g.start_s)} s")
     if not parts:
         return "in calm air"
     return "in " + (", ".join(parts[:-1]) + " and " if len(parts) > 1 else "") + parts[-1]
