@@ -422,3 +422,14 @@ def test_describe_refuses_what_a_run_refuses_before_planning(write_scene, tmp_pa
     gates = tmp_path / "g.toml"
     gates.write_text("[limits]\nmin_battery_reserve_frac = 0.1\n")  # as the run would fly it
     assert main(["--scene", str(scene), "--describe", "--gates", str(gates)]) == 0
+
+
+def test_the_vehicle_line_says_when_vehicle_replaced_the_scenes(capsys):
+    # real_dem's m300class carries 1 kg; --vehicle f450 flew none, and the line did not say so
+    assert main(["--scene", "real_dem", "--vehicle", "f450", "--describe"]) == 0
+    (line,) = [v for v in capsys.readouterr().out.splitlines() if v.startswith("vehicle")]
+    assert line.endswith(
+        "(from --vehicle; the scene's: m300class with 1 kg of payload, not carried)"
+    )
+    assert main(["--scene", "real_dem", "--describe"]) == 0
+    assert "from --vehicle" not in capsys.readouterr().out

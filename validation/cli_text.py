@@ -90,7 +90,9 @@ def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str
         + _raised(t, m.goal_m, m.goal_m[2] - m.goal_agl_m)
         + (f"; {place_text(t, m.goal_m)}" if place_text(t, m.goal_m) else ""),
         f"airspace   ceiling {ceiling}, minimum clearance {air.min_clearance_m:g} m, cruise {m.cruise_speed_mps:g} m/s",
-        f"vehicle    {describe_vehicle(load)}" if load is not None else None,
+        f"vehicle    {describe_vehicle(load)}{_vehicle_from(scene, load)}"
+        if load is not None
+        else None,
         f"limits     {own}" if (own := limits_set(limits, load)) else None,
         f"obstacles  {len(scene.buildings) + len(scene.building_prisms)} building(s), {len(scene.no_fly) + len(scene.no_fly_prisms)} no-fly zone(s), {len(scene.threats)} threat source(s)",
         f"weather    {describe_wind(scene.wind)}"
@@ -107,6 +109,20 @@ def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str
         f"{line.in_threats_m:.1f} m inside threat radii",
     ]
     return "\n".join(r for r in rows if r is not None)
+
+
+def _vehicle_from(scene, load) -> str:
+    """`` (from --vehicle; the scene's: m300class with 2 kg of payload, not carried)`` where the
+    vehicle flown is not the scene's own model, else ""."""
+    choice = getattr(scene, "vehicle", None)
+    from flightsim.vehicles import DEFAULT_VEHICLE
+
+    own = (choice.model if choice is not None else None) or DEFAULT_VEHICLE
+    if load.spec.name == own:
+        return ""
+    payload = choice.payload_kg if choice is not None else 0.0
+    left = f" with {payload:g} kg of payload, not carried" if payload else ""
+    return f" (from --vehicle; the scene's: {own}{left})"
 
 
 AIR_WARN_K = 10.0  # an offset from the standard atmosphere worth a warning
