@@ -138,8 +138,9 @@ class Violation:
 
     def __str__(self) -> str:
         x, y, z = self.where_m
+        share = "under 0.1" if 0 < self.fraction < 5e-4 else f"{100 * self.fraction:.1f}"
         return (
-            f"{self.constraint}: {100 * self.fraction:.1f} % of the path, worst {self.worst_m:.2f} m "
+            f"{self.constraint}: {share} % of the path, worst {self.worst_m:.2f} m "
             f"at ({x:.1f}, {y:.1f}, {z:.1f})"
         )
 

@@ -171,3 +171,9 @@ def test_the_planned_check_sees_the_ridge(write_scene):
     by = {c.id: c for c in plan_checks(sc, replace(p, curve=line), FlyLimits())}
     c = by["planned_terrain_clearance"]
     assert not c.passed and c.value == -40.0 and c.where[0] == 600.0, c
+
+
+def test_a_breach_at_a_few_points_is_not_called_zero_per_cent():
+    from psoba.cost import Violation
+
+    assert "under 0.1 % of the path" in str(Violation("inside a building", 3e-4, 0.2, (0, 0, 0)))
