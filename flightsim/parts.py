@@ -131,12 +131,18 @@ def scene_plane(scene: Scene) -> TangentPlane:
     return TangentPlane(*DEFAULT_ORIGIN)
 
 
+def scene_model(scene: Scene) -> str:
+    """The model a scene's ``[vehicle]`` names, the F450 if it names none."""
+    choice = getattr(scene, "vehicle", None)
+    return DEFAULT_VEHICLE if choice is None or choice.model is None else choice.model
+
+
 def scene_loadout(scene: Scene, vehicle: str | None = None) -> Loadout:
     """The vehicle a scene flies (its ``[vehicle]`` table), the F450 if it names none;
     ``vehicle`` names another model, flown with the scene's charge and, only if it is the
     scene's own model, the scene's payload (another vehicle carries none)."""
     choice = getattr(scene, "vehicle", None)
-    own = DEFAULT_VEHICLE if choice is None or choice.model is None else choice.model
+    own = scene_model(scene)
     try:  # the scene's own name (even "") is checked, with or without --vehicle
         own_spec = vehicle_spec(own)
     except InputError as exc:

@@ -114,10 +114,9 @@ def scene_summary(scene, wind=None, sensors=None, load=None, limits=None) -> str
 def _vehicle_from(scene, load) -> str:
     """`` (from --vehicle; the scene's: m300class with 2 kg of payload, not carried)`` where the
     vehicle flown is not the scene's own model, else ""."""
-    choice = getattr(scene, "vehicle", None)
-    from flightsim.vehicles import DEFAULT_VEHICLE
+    from flightsim.parts import scene_model
 
-    own = (choice.model if choice is not None else None) or DEFAULT_VEHICLE
+    choice, own = getattr(scene, "vehicle", None), scene_model(scene)
     if load.spec.name == own:
         return ""
     payload = choice.payload_kg if choice is not None else 0.0
@@ -130,12 +129,11 @@ AIR_WARN_K = 10.0  # an offset from the standard atmosphere worth a warning
 
 def _isa_offset(scene) -> tuple[float, float, float]:
     """(the take-off air °C, the ISA's there °C, the offset K)."""
-    from flightsim.atmosphere import standard_temperature_k
+    from flightsim.atmosphere import temperature_offset_k
 
-    m = scene.mission
-    isa = standard_temperature_k(m.start_m[2] - m.start_agl_m) - 273.15
-    t = scene.weather.temperature_c
-    return t, isa, t - isa
+    m, t = scene.mission, scene.weather.temperature_c
+    d = temperature_offset_k(t, m.start_m[2] - m.start_agl_m)
+    return t, t - d, d
 
 
 def air_text(scene) -> str:
