@@ -9,8 +9,9 @@ hole's edges: no seam, a plane reproduced exactly inside the grid, and its value
 of the cells around the hole (the maximum principle), so it adds no peak or pit the DEM does not
 hold. Solved on the hole's cells alone: a 5-point Laplacian, at the grid's border no neighbour
 beyond (zero slope across the border: a hole on the border is level across it, not a plane), by
-a sparse direct solve, for up to ``DIRECT_MAX`` hole cells. Beyond that, or should the result not be finite and within the known cells' range,
-GDAL's fill with its 3 × 3 smoothing passes stands (the caller's).
+a sparse direct solve, for up to ``DIRECT_MAX`` hole cells. Beyond that, or should the result
+not be finite and within the known cells' range, GDAL's fill with its 3 × 3 smoothing passes
+stands (the caller's).
 """
 
 from __future__ import annotations
